@@ -1,0 +1,313 @@
+"""The ``tilt`` command: generate, show, replay, convert, solve, bench, report, serve.
+
+Bad input ends with one line on stderr naming the file, the field and the
+problem, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from . import formats
+from .formats import FormatError
+from .model import Instance, InstanceError
+from .sim import MoveError, Simulator, parse_moves, replay
+
+EXIT_BAD_INPUT = 2
+
+
+class CliError(Exception):
+    """A user error to print as one line and exit with status 2."""
+
+
+def _load(path: str) -> Instance:
+    return formats.load(path)
+
+
+# -- show ---------------------------------------------------------------------------
+
+
+def render(instance: Instance, sim: Simulator | None = None) -> str:
+    """The configuration as text: walls, tiles by kind, seed, target, bonds.
+
+    Cells stand two columns apart; ``-`` and ``|`` between tiles mark bonds.
+    ``#`` wall, ``.`` open, ``+`` empty target cell, ``@`` seed, letters tiles
+    by kind (upper case on a target cell).
+    """
+    sim = sim or Simulator(instance)
+    b = instance.board
+    xy = sim.xy()
+    target = instance.target_set
+    kinds: dict[tuple, str] = {}
+    for t in instance.tiles:
+        if not t.fixed and t.glues not in kinds:
+            kinds[t.glues] = chr(ord("a") + len(kinds) % 26)
+    grid = [[" "] * (2 * b.width - 1) for _ in range(2 * b.height - 1)]
+    for y in range(b.height):
+        for x in range(b.width):
+            grid[2 * y][2 * x] = "#" if b.blocked[y, x] else ("+" if (x, y) in target else ".")
+    where = {}
+    for i, (t, (x, y)) in enumerate(zip(instance.tiles, xy)):
+        ch = "@" if t.fixed else kinds[t.glues]
+        grid[2 * y][2 * x] = ch.upper() if (x, y) in target else ch
+        where[(x, y)] = i
+    for group in sim.polyominoes():
+        cells = {xy[i] for i in group}
+        for x, y in cells:
+            if (x + 1, y) in cells:
+                grid[2 * y][2 * x + 1] = "-"
+            if (x, y + 1) in cells:
+                grid[2 * y + 1][2 * x] = "|"
+    lines = ["".join(row).rstrip() for row in grid]
+    legend = [f"{ch}: glues N,E,S,W = {','.join(g or '-' for g in glues)}" for glues, ch in kinds.items()]
+    if instance.has_seed:
+        seed = instance.seed
+        legend.insert(0, f"@: seed, glues {','.join(g or '-' for g in seed.glues)}")
+    rules = instance.glue_rules
+    legend.append(
+        "rules: " + (" ".join(f"{a}-{b}" for a, b in rules.sorted_pairs()) or "none")
+        + (" (equal glues stick)" if rules.reflexive else "")
+    )
+    status = "assembled" if sim.assembled() else "not assembled"
+    head = f"{instance.name or 'instance'}: {b.width}x{b.height}, {len(instance.tiles)} tiles, target {len(target)} cells, {status}"
+    return "\n".join([head, *lines, *legend])
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    inst = _load(args.file)
+    sim = Simulator(inst)
+    for m in parse_moves(args.moves or ""):
+        (sim.tilt if args.tilt else sim.step)(m)
+    print(render(inst, sim))
+    return 0
+
+
+# -- replay -------------------------------------------------------------------------
+
+
+def replay_summary(instance: Instance, moves: str, full_tilt: bool = False) -> dict:
+    """The configuration after ``moves`` in the replay --json contract."""
+    frames = replay(instance, moves, full_tilt)
+    last = frames[-1]
+    return {
+        "tiles": [
+            {"x": x, "y": y, "glues": list(t.glues), "fixed": t.fixed}
+            for t, (x, y) in zip(instance.tiles, last.xy)
+        ],
+        "polyominoes": [list(p) for p in last.polyominoes],
+        "assembled": last.assembled,
+        "moved": [f.moved for f in frames[1:]],
+    }
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    inst = _load(args.file)
+    moves = parse_moves(args.moves or "")
+    summary = replay_summary(inst, moves, args.tilt)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        sim = Simulator(inst)
+        for m in moves:
+            (sim.tilt if args.tilt else sim.step)(m)
+        print(render(inst, sim))
+        idle = sum(1 for m in summary["moved"] if not m)
+        print(f"{len(moves)} moves, {idle} moved nothing; {'assembled' if summary['assembled'] else 'not assembled'}")
+    return 0
+
+
+# -- convert -------------------------------------------------------------------------
+
+
+def cmd_convert(args: argparse.Namespace) -> int:
+    inst = _load(args.file)
+    formats.save(inst, args.output, to=args.to)
+    return 0
+
+
+# -- generate ------------------------------------------------------------------------
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from . import generate
+
+    if args.set:
+        count = generate.write_set(args.set, args.output, per_cell=args.per_cell, to=args.to)
+        print(f"wrote {count} instances to {args.output}", file=sys.stderr)
+        return 0
+    missing = [f"--{n.replace('_', '-')}" for n in ("board", "size", "target_size") if getattr(args, n) is None]
+    if missing:
+        raise CliError(f"generate: {', '.join(missing)} required (or --set NAME)")
+    inst = generate.generate(
+        board=args.board, size=args.size, target_size=args.target_size, extra=args.extra,
+        glues=args.glues, fixed=args.fixed, seed=args.seed,
+    )
+    if args.output in (None, "-"):
+        print(formats.dumps(inst, args.to))
+    else:
+        formats.save(inst, args.output, to=args.to)
+    return 0
+
+
+# -- solve ---------------------------------------------------------------------------
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from . import planners
+    from .progress import ProgressLine
+
+    inst = _load(args.file)
+    options = json.loads(args.options) if args.options else {}
+    if not isinstance(options, dict):
+        raise CliError("--options: expected a JSON object")
+    if args.shorten is not None:
+        options["shorten"] = args.shorten
+    line = ProgressLine(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
+    try:
+        result = planners.solve(
+            inst, args.planner, timeout=args.timeout, max_nodes=args.max_nodes, max_mb=args.max_mb,
+            progress=line, options=options,
+        )
+    except planners.PlannerError as e:
+        raise CliError(f"--planner: {e}") from None
+    finally:
+        if line:
+            line.close()
+    out = result.to_dict()
+    out.pop("extra", None)
+    out.update({k: v for k, v in result.extra.items() if k != "traceback"})
+    out["instance"] = inst.name or Path(args.file).name
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{result.status}: {result.length} moves in {result.seconds:.2f} s, {result.nodes} nodes, peak {result.peak_mb:.1f} MB"
+              + (f" ({result.reason})" if result.reason else ""))
+        if result.moves:
+            print(result.moves)
+    return 0
+
+
+# -- bench / report / serve ----------------------------------------------------------------
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    return bench.main(args)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from . import report
+
+    return report.main(args)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        from app.main import serve
+    except ImportError as e:  # pragma: no cover
+        raise CliError(f"serve: the service is not installed ({e})") from None
+    return serve(host=args.host, port=args.port) or 0
+
+
+# -- parser --------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .planners import DEFAULT_PLANNER, names
+
+    p = argparse.ArgumentParser(prog="tilt", description="Motion plans for assembling polyominoes in the tilt model.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    g = sub.add_parser("generate", help="make a random instance (paper, Sec. IV-A) or a whole instance set")
+    g.add_argument("--board", choices=["cave", "maze"], help="board type")
+    g.add_argument("--size", type=int, help="board edge length")
+    g.add_argument("--target-size", type=int, help="tiles in the target shape")
+    g.add_argument("--extra", type=int, default=0, help="tiles beyond the target's (default 0)")
+    g.add_argument("--glues", type=int, default=1, help="number of glue labels (default 1)")
+    g.add_argument("--fixed", action="store_true", help="place a fixed seed tile inside the target")
+    g.add_argument("--seed", type=int, default=0, help="random seed (same parameters and seed, same file)")
+    g.add_argument("--set", choices=["instanceset1", "instanceset2"], help="write the paper's whole grid into -o DIR")
+    g.add_argument("--per-cell", type=int, default=5, help="instances per parameter combination with --set")
+    g.add_argument("--to", choices=["reference", "native"], default="reference",
+                   help="file format (default reference: readable by the 2023 code too)")
+    g.add_argument("-o", "--output", help="output file (directory with --set); '-' or none for stdout")
+    g.set_defaults(fn=cmd_generate)
+
+    s = sub.add_parser("solve", help="plan moves that assemble the target")
+    s.add_argument("file")
+    s.add_argument("--planner", default=DEFAULT_PLANNER, help=f"one of {', '.join(names())} (default {DEFAULT_PLANNER})")
+    s.add_argument("--timeout", type=float, default=10.0, help="seconds (default 10)")
+    s.add_argument("--max-nodes", type=int, help="stop with status budget after this many stored nodes")
+    s.add_argument("--max-mb", type=float, help="stop with status budget before the search uses this much memory")
+    s.add_argument("--options", help="planner options as a JSON object")
+    s.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None, help="shorten the plan afterwards")
+    s.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    s.set_defaults(fn=cmd_solve)
+
+    r = sub.add_parser("replay", help="play a move string and print the configuration it leads to")
+    r.add_argument("file")
+    r.add_argument("--moves", default="", help="a string over N, E, S, W")
+    r.add_argument("--tilt", action="store_true", help="each move is a full tilt instead of one step")
+    r.add_argument("--json", action="store_true", help="print tiles, polyominoes, assembled, moved as JSON")
+    r.set_defaults(fn=cmd_replay)
+
+    sh = sub.add_parser("show", help="draw the configuration as text")
+    sh.add_argument("file")
+    sh.add_argument("--moves", default="", help="play these moves first")
+    sh.add_argument("--tilt", action="store_true", help="each move is a full tilt")
+    sh.set_defaults(fn=cmd_show)
+
+    c = sub.add_parser("convert", help="convert between the native and the 2023 reference format")
+    c.add_argument("file")
+    c.add_argument("-o", "--output", required=True)
+    c.add_argument("--to", choices=["native", "reference"], required=True)
+    c.set_defaults(fn=cmd_convert)
+
+    b = sub.add_parser("bench", help="run planners over instance sets; one JSONL row per run (resumes)")
+    b.add_argument("instances", nargs="+", help="instance files or folders")
+    b.add_argument("--planner", nargs="+", default=[DEFAULT_PLANNER])
+    b.add_argument("--timeout", type=float, default=10.0)
+    b.add_argument("--workers", type=int, help="local worker processes (default: cores - 1, at least 1)")
+    b.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster")
+    b.add_argument("--max-mb", type=float, help="memory cap per run")
+    b.add_argument("--out", required=True, help="JSONL file; rows already there are skipped")
+    b.set_defaults(fn=cmd_bench)
+
+    rp = sub.add_parser("report", help="tables and PNG plots from bench results")
+    rp.add_argument("results", nargs="+", help="JSONL files written by tilt bench")
+    rp.add_argument("-o", "--output", required=True, help="output directory")
+    rp.set_defaults(fn=cmd_report)
+
+    sv = sub.add_parser("serve", help="start the API and the viewer (settings from TILT_* variables)")
+    sv.add_argument("--host", default=None)
+    sv.add_argument("--port", type=int, default=None)
+    sv.set_defaults(fn=cmd_serve)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.fn(args)
+    except (FormatError, InstanceError, MoveError, CliError) as e:
+        print(f"tilt {args.command}: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except json.JSONDecodeError as e:
+        print(f"tilt {args.command}: --options: not valid JSON ({e.msg})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"tilt {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

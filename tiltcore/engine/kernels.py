@@ -1,0 +1,190 @@
+"""Compiled kernels of the tilt rules: bonding, one step, canonical form, hashing.
+
+Every position is a cell index on the board padded with a wall border:
+``cell = (y + 1) * pw + (x + 1)`` with ``pw = width + 2``. Tiles are described
+by a *kind* (equal glues and fixedness, hence interchangeable); the glue
+rules are folded into ``stick[d, a, b]``: a tile of kind ``a`` bonds with a
+tile of kind ``b`` standing next to it in direction ``d``.
+
+These are the only implementation of the rules: the simulator, the viewer
+and every planner call them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: Cell offsets per direction index (N, E, S, W) are ``(-pw, 1, pw, -1)``.
+N, E, S, W = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def direction_offsets(pw):
+    out = np.empty(4, dtype=np.int64)
+    out[0] = -pw
+    out[1] = 1
+    out[2] = pw
+    out[3] = -1
+    return out
+
+
+@njit(cache=True)
+def fill_occupancy(pos, occ):
+    """Write ``tile index + 1`` into ``occ`` at every tile's cell."""
+    for i in range(pos.shape[0]):
+        occ[pos[i]] = i + 1
+
+
+@njit(cache=True)
+def clear_occupancy(pos, occ):
+    for i in range(pos.shape[0]):
+        occ[pos[i]] = 0
+
+
+@njit(cache=True)
+def bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack):
+    """Label each tile with its polyomino (0..count-1); return the count.
+
+    ``occ`` must hold the occupancy of ``pos``. Without a seed, polyominoes are
+    the components of sticking neighbours; with a seed only the component
+    reached from a fixed tile bonds, every other tile stays single.
+    """
+    n = pos.shape[0]
+    for i in range(n):
+        labels[i] = -1
+    count = 0
+    for i in range(n):
+        if labels[i] >= 0:
+            continue
+        if has_seed and not fixed[i]:
+            continue
+        labels[i] = count
+        top = 0
+        stack[top] = i
+        top += 1
+        while top > 0:
+            top -= 1
+            t = stack[top]
+            kt = kind[t]
+            for d in range(4):
+                j = occ[pos[t] + offs[d]] - 1
+                if j >= 0 and labels[j] < 0 and stick[d, kt, kind[j]]:
+                    labels[j] = count
+                    stack[top] = j
+                    top += 1
+        count += 1
+    if has_seed:
+        for i in range(n):
+            if labels[i] < 0:
+                labels[i] = count
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
+    """Move every polyomino one cell in direction ``d`` unless it is blocked.
+
+    A polyomino is blocked by a blocked cell in front of one of its tiles, by
+    a blocked polyomino in front of it (chains propagate), or by being fixed.
+    ``occ`` must hold the occupancy of ``pos``. Writes the new positions to
+    ``out`` and returns True if anything moved.
+    """
+    n = pos.shape[0]
+    off = offs[d]
+    for p in range(count):
+        blocked_poly[p] = 0
+    top = 0
+    for i in range(n):
+        p = labels[i]
+        if blocked_poly[p]:
+            continue
+        if fixed[i] or blocked[pos[i] + off]:
+            blocked_poly[p] = 1
+            stack[top] = p
+            top += 1
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        for i in range(n):
+            if labels[i] != p:
+                continue
+            j = occ[pos[i] - off] - 1
+            if j >= 0:
+                q = labels[j]
+                if not blocked_poly[q]:
+                    blocked_poly[q] = 1
+                    stack[top] = q
+                    top += 1
+    moved = False
+    for i in range(n):
+        if blocked_poly[labels[i]]:
+            out[i] = pos[i]
+        else:
+            out[i] = pos[i] + off
+            moved = True
+    return moved
+
+
+@njit(cache=True)
+def canonicalize(pos, group_start):
+    """Sort positions inside each group of interchangeable tiles, in place."""
+    for g in range(group_start.shape[0] - 1):
+        lo = group_start[g]
+        hi = group_start[g + 1]
+        for i in range(lo + 1, hi):
+            v = pos[i]
+            j = i - 1
+            while j >= lo and pos[j] > v:
+                pos[j + 1] = pos[j]
+                j -= 1
+            pos[j + 1] = v
+
+
+@njit(cache=True)
+def zobrist_hash(pos, kind, zobrist):
+    """Order-free hash: tiles of one kind on the same cells hash alike."""
+    h = np.int64(0)
+    for i in range(pos.shape[0]):
+        h ^= zobrist[kind[i], pos[i]]
+    return h
+
+
+@njit(cache=True)
+def assembled(labels, count, pos, target_mask, target_size, sizes):
+    """True if one polyomino covers exactly the target cells."""
+    for p in range(count):
+        sizes[p] = 0
+    for i in range(pos.shape[0]):
+        sizes[labels[i]] += 1
+    for p in range(count):
+        if sizes[p] != target_size:
+            continue
+        ok = True
+        for i in range(pos.shape[0]):
+            if labels[i] == p and not target_mask[pos[i]]:
+                ok = False
+                break
+        if ok:
+            return True
+    return False
+
+
+@njit(cache=True)
+def full_step(pos, d, kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack, out):
+    """One step from scratch: bond, move; returns whether anything moved."""
+    fill_occupancy(pos, occ)
+    count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+    moved = step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out)
+    clear_occupancy(pos, occ)
+    return moved
+
+
+@njit(cache=True)
+def labels_of(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack):
+    """Polyomino labels of a configuration; returns their count."""
+    fill_occupancy(pos, occ)
+    count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+    clear_occupancy(pos, occ)
+    return count
