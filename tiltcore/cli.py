@@ -135,17 +135,22 @@ def cmd_convert(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     from . import generate
 
-    if args.set:
-        count = generate.write_set(args.set, args.output, per_cell=args.per_cell, to=args.to)
-        print(f"wrote {count} instances to {args.output}", file=sys.stderr)
-        return 0
-    missing = [f"--{n.replace('_', '-')}" for n in ("board", "size", "target_size") if getattr(args, n) is None]
-    if missing:
-        raise CliError(f"generate: {', '.join(missing)} required (or --set NAME)")
-    inst = generate.generate(
-        board=args.board, size=args.size, target_size=args.target_size, extra=args.extra,
-        glues=args.glues, fixed=args.fixed, seed=args.seed,
-    )
+    try:
+        if args.set:
+            if args.output in (None, "-"):
+                raise CliError("--set: needs -o DIR, the folder to write the instances into")
+            count = generate.write_set(args.set, args.output, per_cell=args.per_cell, to=args.to)
+            print(f"wrote {count} instances to {args.output}", file=sys.stderr)
+            return 0
+        missing = [f"--{n.replace('_', '-')}" for n in ("board", "size", "target_size") if getattr(args, n) is None]
+        if missing:
+            raise CliError(f"generate: {', '.join(missing)} required (or --set NAME)")
+        inst = generate.generate(
+            board=args.board, size=args.size, target_size=args.target_size, extra=args.extra,
+            glues=args.glues, fixed=args.fixed, seed=args.seed,
+        )
+    except generate.ParameterError as e:
+        raise CliError(f"--{e.field.replace('_', '-')}: {e.problem}") from None
     if args.output in (None, "-"):
         print(formats.dumps(inst, args.to))
     else:
@@ -307,6 +312,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as e:
+        print(f"tilt {args.command}: {e.filename or '(file)'}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -60,7 +60,17 @@ INSTANCE_SETS: dict[str, dict[str, tuple[int, ...]]] = {
 }
 
 _STEPS = tuple(VECTORS.values())
-_FACING = {(0, -1): (0, 2), (1, 0): (1, 3), (0, 1): (2, 0), (-1, 0): (3, 1)}  # edge of a, edge of b
+#: For neighbour b of a at (dx, dy): the edge of a facing b, the edge of b facing a.
+_FACING = {(0, -1): (0, 2), (1, 0): (1, 3), (0, 1): (2, 0), (-1, 0): (3, 1)}
+
+
+class ParameterError(ValueError):
+    """Generator parameters no instance can satisfy; ``field`` names the parameter."""
+
+    def __init__(self, field: str, problem: str):
+        super().__init__(f"{field}: {problem}")
+        self.field = field
+        self.problem = problem
 
 
 # -- boards -------------------------------------------------------------------
@@ -81,9 +91,10 @@ def cave_blocked(width: int, height: int, rng: random.Random) -> np.ndarray:
         region = largest_open_region(alive)
         if region.sum() >= CAVE_MIN_OPEN * cells:
             return ~region
-    raise ValueError(
-        f"size: no {width}x{height} cave with an open region of {CAVE_MIN_OPEN:.0%} of the cells "
-        f"in {MAX_CAVE_DRAWS} draws; use a larger board"
+    raise ParameterError(
+        "size",
+        f"no {width}x{height} cave with an open region of {CAVE_MIN_OPEN:.0%} of the cells "
+        f"in {MAX_CAVE_DRAWS} draws; use a larger board",
     )
 
 
@@ -265,31 +276,31 @@ def instance_name(board: str, size: int, target_size: int, extra: int, glues: in
 
 def _check(name: str, value: object, low: int, high: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name}: expected an integer, got {value!r}")
+        raise ParameterError(name, f"expected an integer, got {value!r}")
     if value < low or (high is not None and value > high):
         bound = f"between {low} and {high}" if high is not None else f"at least {low}"
-        raise ValueError(f"{name}: {value} must be {bound}")
+        raise ParameterError(name, f"{value} must be {bound}")
     return value
 
 
 def check_parameters(board: str, size: int, target_size: int, extra: int, glues: int, fixed: bool, seed: int) -> None:
-    """Raise ValueError naming the first parameter that no instance can satisfy."""
+    """Raise ParameterError for the first parameter that no instance can satisfy."""
     if board not in BOARD_TYPES:
-        raise ValueError(f"board: expected one of {', '.join(BOARD_TYPES)}, got {board!r}")
+        raise ParameterError("board", f"expected one of {', '.join(BOARD_TYPES)}, got {board!r}")
     _check("size", size, MIN_SIDE, formats.MAX_SIDE)
     _check("target_size", target_size, 1)
     _check("extra", extra, 0)
     _check("glues", glues, 1, MAX_GLUES)
     if not isinstance(fixed, bool):
-        raise ValueError(f"fixed: expected true or false, got {fixed!r}")
+        raise ParameterError("fixed", f"expected true or false, got {fixed!r}")
     if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ValueError(f"seed: expected an integer, got {seed!r}")
+        raise ParameterError("seed", f"expected an integer, got {seed!r}")
     if target_size > size * size:
-        raise ValueError(f"target_size: a target of {target_size} cells is larger than the {size}x{size} board")
+        raise ParameterError("target_size", f"a target of {target_size} cells is larger than the {size}x{size} board")
     most = (size * size + 1) // 2
     if target_size + extra > most:
-        raise ValueError(
-            f"extra: {target_size + extra} tiles cannot stand apart on a {size}x{size} board (at most {most})"
+        raise ParameterError(
+            "extra", f"{target_size + extra} tiles cannot stand apart on a {size}x{size} board (at most {most})"
         )
 
 
@@ -305,7 +316,7 @@ def generate(
 ) -> Instance:
     """A random instance drawn as in the paper (Sec. IV-A); deterministic in ``seed``.
 
-    Parameters are checked first (ValueError naming the parameter). A board
+    Parameters are checked first (ParameterError naming the parameter). A board
     on which the target finds no movable place, or the tiles no legal cells,
     is drawn again, up to ``MAX_ATTEMPTS`` times.
     """
@@ -357,13 +368,15 @@ def generate(
             meta=meta,
         )
     if target_size > open_seen:
-        raise ValueError(
-            f"target_size: a target of {target_size} cells is larger than the open area "
-            f"({open_seen} cells at most) of the {board} boards drawn"
+        raise ParameterError(
+            "target_size",
+            f"a target of {target_size} cells is larger than the open area "
+            f"({open_seen} cells at most) of the {size}x{size} {board} boards drawn",
         )
-    raise ValueError(
-        f"target_size: found no place for {target_size} target cells and {extra} extra tiles "
-        f"on {MAX_ATTEMPTS} {size}x{size} {board} boards; use a larger board or fewer tiles"
+    raise ParameterError(
+        "target_size",
+        f"found no place for {target_size} target cells and {extra} extra tiles "
+        f"on {MAX_ATTEMPTS} {size}x{size} {board} boards; use a larger board or fewer tiles",
     )
 
 
@@ -378,7 +391,7 @@ def set_members(name: str, per_cell: int = 5) -> Iterator[tuple[str, dict]]:
     file name, so a member is the same whichever subset is generated.
     """
     if name not in INSTANCE_SETS:
-        raise ValueError(f"set: expected one of {', '.join(INSTANCE_SETS)}, got {name!r}")
+        raise ParameterError("set", f"expected one of {', '.join(INSTANCE_SETS)}, got {name!r}")
     _check("per_cell", per_cell, 1)
     grid = INSTANCE_SETS[name]
     for board, target, size, extra, glues, fixed in itertools.product(
@@ -400,7 +413,7 @@ def write_set(name: str, out_dir: str | Path, per_cell: int = 5, to: str = "refe
     is written under a temporary name and renamed, so none is left half done.
     """
     if to not in ("reference", "native"):
-        raise ValueError(f"to: expected reference or native, got {to!r}")
+        raise ParameterError("to", f"expected reference or native, got {to!r}")
     members = list(set_members(name, per_cell))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
