@@ -298,6 +298,10 @@ def check_parameters(board: str, size: int, target_size: int, extra: int, glues:
     if target_size > size * size:
         raise ParameterError("target_size", f"a target of {target_size} cells is larger than the {size}x{size} board")
     most = (size * size + 1) // 2
+    if target_size > most:
+        raise ParameterError(
+            "target_size", f"{target_size} tiles cannot stand apart on a {size}x{size} board (at most {most})"
+        )
     if target_size + extra > most:
         raise ParameterError(
             "extra", f"{target_size + extra} tiles cannot stand apart on a {size}x{size} board (at most {most})"
