@@ -49,6 +49,10 @@ MAX_ATTEMPTS = 100
 #: Caves drawn per board before giving up on the open share.
 MAX_CAVE_DRAWS = 200
 
+#: The colour the reference generator gives every tile; set here so both
+#: file formats store the same instance.
+TILE_COLOR = formats.DEFAULT_COLOR
+
 MIN_SIDE = 5
 MAX_GLUES = 26
 
@@ -344,13 +348,13 @@ def generate(
         movers = list(target_glues)
         if fixed:
             i = rng.randrange(target_size)
-            seed_tile = Tile(*target[i], target_glues[i], fixed=True)
+            seed_tile = Tile(*target[i], target_glues[i], fixed=True, color=TILE_COLOR)
             movers.pop(i)
         movers += extra_glues
         cells = place_tiles(b, len(movers), rng, [seed_tile.cell] if seed_tile else [])
         if cells is None:
             continue
-        tiles = ([seed_tile] if seed_tile else []) + [Tile(x, y, g) for (x, y), g in zip(cells, movers)]
+        tiles = ([seed_tile] if seed_tile else []) + [Tile(x, y, g, color=TILE_COLOR) for (x, y), g in zip(cells, movers)]
         meta = {
             "generator": "tiltcore.generate",
             "generator_version": GENERATOR_VERSION,
@@ -368,7 +372,7 @@ def generate(
             glue_rules=rules,
             target=tuple(target),
             name=name or instance_name(board, size, target_size, extra, glues, fixed, seed),
-            target_tiles=tuple(Tile(x, y, g) for (x, y), g in zip(target, target_glues)),
+            target_tiles=tuple(Tile(x, y, g, color=TILE_COLOR) for (x, y), g in zip(target, target_glues)),
             meta=meta,
         )
     if target_size > open_seen:
