@@ -280,3 +280,16 @@ def test_reference_output_keeps_name_and_meta_as_extra_keys() -> None:
     ref = formats.to_reference(inst)
     assert ref["name"] == "n1" and ref["meta"] == {"k": 1}
     same_instance(formats.from_data(ref), inst)
+
+
+def test_documented_examples_load() -> None:
+    """The two complete examples in docs/formats.md are valid files of their formats."""
+    from conftest import REPO
+
+    text = (REPO / "docs" / "formats.md").read_text()
+    blocks = text.split("```json\n")[1:3]
+    docs = [json.loads(b.split("```", 1)[0]) for b in blocks]
+    native, ref = (formats.from_data(d) for d in docs)
+    assert formats.detect(docs[0]) == "native" and formats.detect(docs[1]) == "reference"
+    assert native.board == ref.board
+    assert native.seed.cell == ref.seed.cell == (0, 0)
