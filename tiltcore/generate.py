@@ -219,7 +219,9 @@ def glue_rules_for(
     """Rules that bond the target along a random spanning tree, then random ones.
 
     Random pairs (a label with itself counts as a pair) are added until at
-    least half of all ``k (k + 1) / 2`` label pairs stick.
+    least half of all ``k (k + 1) / 2`` label pairs stick, as the paper says.
+    (The reference code counts each rule in both orders and draws only pairs
+    of distinct labels, so its instances tend to have somewhat fewer rules.)
     """
     glue_at = dict(zip(target, target_glues))
     rules: set[frozenset[str]] = set()
