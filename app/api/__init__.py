@@ -1,0 +1,13 @@
+"""The REST API under ``/api``: one router per resource."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from . import boards, health, jobs, planners
+
+api = APIRouter(prefix="/api")
+api.include_router(boards.router)
+api.include_router(jobs.router)
+api.include_router(planners.router)
+api.include_router(health.router)

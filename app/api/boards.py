@@ -1,0 +1,263 @@
+"""Boards: create (from either file format or from generator parameters), list, fetch, delete, simulate."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Literal
+
+from fastapi import APIRouter, Query, Request, Response
+from fastapi.responses import JSONResponse
+from starlette.concurrency import run_in_threadpool
+from pydantic import ValidationError
+
+from tiltcore import formats
+from tiltcore.formats import FormatError
+from tiltcore.model import Instance, InstanceError
+from tiltcore.sim import MoveError, parse_moves, replay
+
+from .. import schemas
+from ..errors import ApiError, field_name, not_found
+from .deps import Ctx, Context, Limit, Offset, next_page
+
+router = APIRouter(prefix="/boards", tags=["boards"])
+
+#: Most tile positions one frames answer may hold (frames x tiles).
+FRAME_BUDGET = 2_000_000
+
+Format = Literal["native", "reference"]
+
+_EXAMPLES = {
+    "native": {
+        "summary": "an instance in the native format",
+        "value": {
+            "format": "tilt", "version": 1, "name": "two tiles",
+            "board": {"width": 4, "height": 3, "rows": ["....", "....", "...."]},
+            "glue_rules": {"pairs": [["a", "b"]], "reflexive": False},
+            "tiles": [{"x": 0, "y": 0, "glues": [None, "a", None, None]},
+                      {"x": 2, "y": 0, "glues": [None, None, None, "b"]}],
+            "target": [[0, 0], [1, 0]],
+        },
+    },
+    "generate": {
+        "summary": "generator parameters and a seed",
+        "value": {"generate": {"board": "cave", "size": 20, "target_size": 4, "extra": 1, "glues": 2, "fixed": False, "seed": 7}},
+    },
+    "reference": {"summary": "the 2023 reference format", "value": {"board": {"...": "..."}, "target_shape": {"tiles": []}}},
+}
+_CREATE_BODY = {
+    "requestBody": {
+        "required": True,
+        "description": "An instance document in the native or the 2023 reference format (told apart by content), "
+        "or `{\"generate\": {...parameters}, \"name\": optional}`.",
+        "content": {"application/json": {
+            "schema": {"oneOf": [{"type": "object", "description": "instance document"},
+                                 {"$ref": "#/components/schemas/GenerateRequest"}]},
+            "examples": _EXAMPLES,
+        }},
+    }
+}
+
+
+# -- conversions ------------------------------------------------------------------------
+
+
+def board_out(row: dict, ctx: Context) -> dict:
+    bid = row["id"]
+    return {
+        **{k: row[k] for k in ("id", "name", "width", "height", "tiles", "target_size", "has_seed", "source", "generator", "created")},
+        "viewer_url": ctx.links.board_url(bid),
+        "links": {
+            "self": f"/api/boards/{bid}",
+            "instance": f"/api/boards/{bid}/instance",
+            "simulate": f"/api/boards/{bid}/simulate",
+            "jobs": f"/api/jobs?board_id={bid}",
+        },
+    }
+
+
+def load_board(ctx: Context, board_id: int, field: str = "board_id") -> tuple[dict, Instance]:
+    row = ctx.store.get_board(board_id)
+    inst = ctx.store.board_instance(board_id) if row else None
+    if row is None or inst is None:
+        raise not_found(field, "board", board_id)
+    return row, inst
+
+
+def apply_start(inst: Instance, tiles: list | None, field: str = "tiles") -> Instance:
+    """The instance with tiles moved to ``tiles`` (board order), checked like any instance."""
+    if tiles is None:
+        return inst
+    if len(tiles) != len(inst.tiles):
+        raise ApiError(422, field, f"{len(tiles)} positions for the board's {len(inst.tiles)} tiles")
+    for i, (t, (x, y)) in enumerate(zip(inst.tiles, tiles)):
+        if t.fixed and (x, y) != t.cell:
+            raise ApiError(422, f"{field}[{i}]", f"the seed is fixed at ({t.x}, {t.y}) and cannot move to ({x}, {y})")
+    try:
+        return inst.with_positions([tuple(c) for c in tiles])
+    except InstanceError as e:
+        raise ApiError(422, e.field.replace("tiles", field, 1), e.problem) from None
+
+
+def check_moves(moves: str, ctx: Context, tiles: int) -> str:
+    try:
+        clean = parse_moves(moves)
+    except MoveError as e:
+        raise ApiError(422, f"moves[{e.index}]", str(e).split(": ", 1)[1]) from None
+    most = min(ctx.settings.max_moves, FRAME_BUDGET // max(1, tiles) - 1)
+    if len(clean) > most:
+        raise ApiError(422, "moves", f"{len(clean)} moves; at most {most} on this board")
+    return clean
+
+
+def frames(inst: Instance, moves: str, full_tilt: bool = False) -> list[dict]:
+    """Frames after loading and after each move, as the API shows them."""
+    out = []
+    for k, f in enumerate(replay(inst, moves, full_tilt)):
+        out.append({
+            "move": moves[k - 1] if k else None,
+            "tiles": [list(c) for c in f.xy],
+            "polyominoes": [list(p) for p in f.polyominoes],
+            "moved": bool(f.moved),
+            "assembled": bool(f.assembled),
+        })
+    return out
+
+
+def _check_limits(ctx: Context, width: Any, height: Any, tiles: int | None, tiles_field: str = "tiles") -> None:
+    s = ctx.settings
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, int) and not isinstance(value, bool) and value > s.max_side:
+            raise ApiError(422, f"board.{name}", f"{value} exceeds the limit of {s.max_side} cells per side")
+    if tiles is not None and tiles > s.max_tiles:
+        raise ApiError(422, tiles_field, f"{tiles} tiles exceed the limit of {s.max_tiles}")
+
+
+def _precheck(ctx: Context, data: dict) -> None:
+    """Refuse boards over the limits before parsing them."""
+    doc = data.get("instance", data) if "board" not in data else data
+    board = doc.get("board") if isinstance(doc, dict) else None
+    if not isinstance(board, dict):
+        return
+    native = isinstance(doc.get("tiles"), list)
+    tiles = doc.get("tiles") if native else board.get("tiles")
+    count = len(tiles) if isinstance(tiles, list) else None
+    _check_limits(ctx, board.get("width"), board.get("height"), count, "tiles" if native else "board.tiles")
+
+
+def _generate(ctx: Context, data: dict) -> tuple[Instance, dict]:
+    try:
+        req = schemas.GenerateRequest.model_validate(data)
+    except ValidationError as e:
+        err = e.errors()[0]
+        problem = {"missing": "missing", "extra_forbidden": "unknown field"}.get(err["type"], err["msg"])
+        raise ApiError(422, field_name(err["loc"]), problem) from None
+    p = req.generate
+    s = ctx.settings
+    if p.size > s.max_side:
+        raise ApiError(422, "generate.size", f"{p.size} exceeds the limit of {s.max_side} cells per side")
+    if p.target_size + p.extra > s.max_tiles:
+        raise ApiError(422, "generate.extra", f"{p.target_size + p.extra} tiles exceed the limit of {s.max_tiles}")
+    try:
+        from tiltcore import generate as gen
+    except ImportError:
+        raise ApiError(501, "generate", "the instance generator is not available in this version") from None
+    params = p.model_dump()
+    try:
+        inst = gen.generate(**params, name=req.name) if req.name else gen.generate(**params)
+    except ValueError as e:
+        field = getattr(e, "field", None)
+        problem = getattr(e, "problem", None) or str(e)
+        raise ApiError(422, f"generate.{field}" if field else "generate", problem) from None
+    return inst, params
+
+
+# -- routes -----------------------------------------------------------------------------
+
+
+@router.post(
+    "", status_code=201, response_model=schemas.BoardSummary, openapi_extra=_CREATE_BODY,
+    responses={400: {"model": schemas.Error}, 413: {"model": schemas.Error}, 415: {"model": schemas.Error},
+               422: {"model": schemas.Error}},
+    summary="Create a board from an instance document or from generator parameters",
+)
+async def create_board(request: Request, response: Response, ctx: Ctx) -> dict:
+    raw = await request.body()
+    ctype = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
+    if ctype and ctype != "application/json" and not ctype.endswith("+json"):
+        raise ApiError(415, "body", f"content type {ctype!r}: send JSON with Content-Type: application/json")
+    row = await run_in_threadpool(_create, ctx, raw)
+    response.headers["Location"] = f"/api/boards/{row['id']}"
+    return board_out(row, ctx)
+
+
+def _create(ctx: Context, raw: bytes) -> dict:
+    """Parse, check and store a new board (off the event loop: parsing and generating take time)."""
+    if not raw.strip():
+        raise ApiError(422, "body", "a JSON body is required")
+    try:
+        data = json.loads(raw)
+    except json.JSONDecodeError as e:
+        raise ApiError(400, "body", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    except UnicodeDecodeError:
+        raise ApiError(400, "body", "not UTF-8 text") from None
+    if not isinstance(data, dict):
+        raise ApiError(422, "body", "expected a JSON object: an instance document or {\"generate\": {...}}")
+    if "generate" in data:
+        inst, params = _generate(ctx, data)
+        source, generator = "generated", params
+    else:
+        _precheck(ctx, data)
+        try:
+            inst = formats.from_data(data)
+        except FormatError as e:
+            raise ApiError(422, "body" if e.field == "(document)" else e.field, e.problem) from None
+        source, generator = "upload", None
+    _check_limits(ctx, inst.board.width, inst.board.height, len(inst.tiles))
+    return ctx.store.add_board(inst, source, generator)
+
+
+@router.get("", response_model=schemas.BoardPage, summary="List boards, oldest first")
+async def list_boards(ctx: Ctx, offset: Offset = 0, limit: Limit = 50) -> dict:
+    rows, total = ctx.store.list_boards(offset, limit)
+    return {"items": [board_out(r, ctx) for r in rows], "total": total, "offset": offset, "limit": limit,
+            "next": next_page("/api/boards", offset, limit, total)}
+
+
+@router.get("/{board_id}", response_model=schemas.BoardDetail, responses={404: {"model": schemas.Error}},
+            summary="Fetch a board with its instance in either format")
+async def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
+    row, inst = load_board(ctx, board_id, "board_id")
+    doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
+    return {**board_out(row, ctx), "format": format, "instance": doc}
+
+
+@router.get("/{board_id}/instance", responses={200: {"content": {"application/json": {}}}, 404: {"model": schemas.Error}},
+            summary="The board's instance document alone (a file `tilt` reads)")
+async def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
+    _row, inst = load_board(ctx, board_id, "board_id")
+    doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
+    return JSONResponse(doc)
+
+
+@router.delete("/{board_id}", status_code=204, responses={404: {"model": schemas.Error}},
+               summary="Delete a board and its jobs (running ones are cancelled)")
+def delete_board(board_id: int, ctx: Ctx) -> Response:
+    if ctx.store.get_board(board_id) is None:
+        raise not_found("board_id", "board", board_id)
+    for job_id in ctx.store.board_jobs(board_id, ("queued", "running")):
+        if ctx.store.request_cancel(job_id) == "requested":
+            ctx.executor.cancel(job_id)
+    ctx.store.delete_board(board_id)
+    return Response(status_code=204)
+
+
+@router.post("/{board_id}/simulate", response_model=schemas.SimulateResponse,
+             responses={404: {"model": schemas.Error}, 422: {"model": schemas.Error}},
+             summary="Play a move string on the board (steps or full tilts) and get every frame")
+def simulate(board_id: int, body: schemas.SimulateRequest, ctx: Ctx) -> JSONResponse:
+    _row, inst = load_board(ctx, board_id, "board_id")
+    inst = apply_start(inst, body.tiles)
+    moves = check_moves(body.moves, ctx, len(inst.tiles))
+    out = frames(inst, moves, body.mode == "tilt")
+    return JSONResponse({"board_id": board_id, "mode": body.mode, "moves": moves, "frames": out,
+                         "assembled": out[-1]["assembled"]})

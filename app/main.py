@@ -1,0 +1,178 @@
+"""Build the FastAPI app (:func:`create_app`) and run it (:func:`serve`, behind ``tilt serve``).
+
+The lifespan opens the store, starts the executor (which first recovers the
+jobs a previous run left behind) and, when its module is present and not
+switched off with ``TILT_VIEWER=0``, the viewer; on shutdown it stops them in
+the reverse order. ``uvicorn --factory app.main:create_app`` works too.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+from contextlib import asynccontextmanager
+from typing import Any, AsyncIterator
+
+from fastapi import APIRouter, FastAPI
+
+from . import __version__
+from .api import api
+from .api.deps import Context, ViewerLinks
+from .errors import BodyLimit, install
+from .jobs import create_executor
+from .settings import Settings, SettingsError
+from .store import Store
+
+log = logging.getLogger("tilt")
+
+DESCRIPTION = """\
+Compute, check and show motion plans for the tilt model of self-assembly.
+
+Create a board (`POST /api/boards` with an instance in the native or the 2023
+reference format, or with generator parameters), submit a solve job (`POST
+/api/jobs`, answered 202 with a `Location`), poll it or follow its events,
+then fetch its solution and its frames. Every error names the field and the
+problem.
+"""
+
+
+def _viewer_module(settings: Settings) -> Any:
+    """The viewer package, if it is installed and not switched off."""
+    if not settings.viewer:
+        return None
+    try:
+        from . import viewer
+    except ImportError as e:
+        log.info("viewer not available (%s)", e)
+        return None
+    except Exception:  # a broken viewer must not keep the API down
+        log.exception("the viewer module failed to import; serving the API without it")
+        return None
+    return viewer if hasattr(viewer, "Viewer") else None
+
+
+def _start_viewer(module: Any, settings: Settings) -> Any:
+    if module is None:
+        return None
+    try:
+        v = module.Viewer(settings.api_url, settings.host, settings.viewer_port)
+        v.start()
+        return v
+    except Exception:  # the API runs without a viewer rather than not at all
+        log.exception("the viewer did not start; serving the API without it")
+        return None
+
+
+def _warm_simulator() -> None:
+    """Load the simulator's kernels in the background so the first simulate request is quick."""
+    try:
+        from tiltcore.model import Board, GlueRules, Instance, Tile
+        from tiltcore.sim import replay
+
+        inst = Instance(Board.open(3, 2), (Tile(0, 0, ("a",) * 4), Tile(2, 1, ("a",) * 4)), GlueRules.of([("a", "a")]), ((0, 0), (1, 0)))
+        replay(inst, "NESW")
+        replay(inst, "NESW", full_tilt=True)
+    except Exception:  # pragma: no cover - warming is only an optimisation
+        log.exception("could not warm the simulator")
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    s: Settings = app.state.settings
+    store = Store(s.db).open()
+    executor = create_executor(s, store)
+    executor.start()
+    viewer = _start_viewer(app.state.viewer_module, s)
+    router = getattr(viewer, "router", None)
+    if isinstance(router, APIRouter) and not app.state.viewer_router:
+        app.include_router(router)
+    links = ViewerLinks(s, viewer)
+    app.state.ctx = Context(s, store, executor, links)
+    threading.Thread(target=_warm_simulator, name="tilt-warm", daemon=True).start()
+    if app.state.announce:
+        _announce(s, executor, links)
+    try:
+        yield
+    finally:
+        app.state.ctx = None
+        if viewer is not None:
+            try:
+                viewer.stop()
+            except Exception:
+                log.exception("the viewer did not stop cleanly")
+        executor.stop()
+        store.close()
+
+
+def _announce(s: Settings, executor: Any, links: ViewerLinks) -> None:
+    stats = executor.stats()
+    lines = [
+        f"tilt {__version__}",
+        f"  API     {s.api_url}/api",
+        f"  docs    {s.api_url}/docs",
+        f"  viewer  {links.url or 'off (TILT_VIEWER=0 or not installed)'}",
+        f"  store   {s.db}",
+        f"  jobs    {stats.get('kind')}, {stats.get('workers')} worker process(es), up to {s.job_max_mb:.0f} MB each",
+    ]
+    print("\n".join(lines), flush=True)
+
+
+def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
+    """The FastAPI application for ``settings`` (default: from the environment)."""
+    settings = settings or Settings.from_env()
+    app = FastAPI(
+        title="tilt", version=__version__, description=DESCRIPTION, lifespan=_lifespan,
+        docs_url="/docs", redoc_url="/redoc", openapi_url="/openapi.json",
+        # A body without Content-Type is read as JSON (curl --data-binary, scripts);
+        # other content types are still refused with a message saying so.
+        strict_content_type=False,
+    )
+    app.state.settings = settings
+    app.state.announce = announce
+    app.state.ctx = None
+    install(app)
+    app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    app.include_router(api)
+    app.state.viewer_module = _viewer_module(settings)
+    router = getattr(app.state.viewer_module, "router", None)
+    app.state.viewer_router = isinstance(router, APIRouter)
+    if app.state.viewer_router:
+        app.include_router(router)
+
+    @app.get("/", include_in_schema=False)
+    async def index() -> dict:
+        ctx = app.state.ctx
+        return {"service": "tilt", "version": __version__, "api": "/api", "docs": "/docs",
+                "health": "/api/health", "viewer": ctx.links.url if ctx else None}
+
+    return app
+
+
+def serve(host: str | None = None, port: int | None = None) -> int:
+    """Run the service in the foreground until interrupted; print its URLs first."""
+    import uvicorn
+
+    try:
+        overrides: dict[str, Any] = {}
+        if host is not None:
+            overrides["host"] = host
+        if port is not None:
+            overrides["port"] = port
+        settings = Settings.from_env(**overrides)
+    except SettingsError as e:
+        print(f"tilt serve: {e}", file=sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    app = create_app(settings, announce=True)
+    config = uvicorn.Config(
+        app, host=settings.host, port=settings.port, log_level="info",
+        access_log=settings.access_log, timeout_graceful_shutdown=5,
+    )
+    server = uvicorn.Server(config)
+    server.run()
+    return 0 if server.started else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(serve())

@@ -1,0 +1,223 @@
+"""Request and response bodies of the API (pydantic v2), as OpenAPI shows them."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+JobStatus = Literal["queued", "running", "solved", "infeasible", "timeout", "cancelled", "failed"]
+Cell = tuple[int, int]
+
+
+class Strict(BaseModel):
+    """A request body: unknown fields are errors (a typo must not pass silently)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# -- errors ---------------------------------------------------------------------------
+
+
+class ErrorItem(BaseModel):
+    field: str = Field(description="where the problem is: a body field (`tiles[3].x`), a query or path parameter")
+    problem: str
+
+
+class Error(BaseModel):
+    """Every 4xx and 5xx answer: the first problem, and all of them."""
+
+    detail: str = Field(description="`field: problem` of the first problem, for people")
+    field: str
+    problem: str
+    errors: list[ErrorItem]
+
+
+# -- boards ---------------------------------------------------------------------------
+
+
+class GenerateParams(Strict):
+    """Parameters of the random instance generator (paper, Sec. IV-A)."""
+
+    board: Literal["cave", "maze"] = "cave"
+    size: int = Field(20, description="board edge length")
+    target_size: int = Field(4, description="tiles in the target shape")
+    extra: int = Field(0, ge=0, description="tiles beyond the target's")
+    glues: int = Field(1, ge=1, description="number of glue labels")
+    fixed: bool = Field(False, description="a fixed seed tile inside the target")
+    seed: int = Field(0, description="random seed: same parameters and seed, same instance")
+
+
+class GenerateRequest(Strict):
+    generate: GenerateParams
+    name: str | None = None
+
+
+class Links(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    self: str
+
+
+class BoardSummary(BaseModel):
+    id: int
+    name: str | None
+    width: int
+    height: int
+    tiles: int = Field(description="number of tiles")
+    target_size: int
+    has_seed: bool
+    source: Literal["upload", "generated"]
+    generator: dict | None = Field(None, description="generator parameters, for generated boards")
+    created: float = Field(description="seconds since the epoch")
+    viewer_url: str
+    links: dict[str, str]
+
+
+class BoardDetail(BoardSummary):
+    format: Literal["native", "reference"]
+    instance: dict[str, Any] = Field(description="the instance document in `format`")
+
+
+class BoardPage(BaseModel):
+    items: list[BoardSummary]
+    total: int
+    offset: int
+    limit: int
+    next: str | None = Field(None, description="URL of the next page, if any")
+
+
+class SimulateRequest(Strict):
+    moves: str = Field(description="moves over N, E, S, W (spaces and commas ignored, case folded)")
+    mode: Literal["step", "tilt"] = Field("step", description="`step`: one cell per move; `tilt`: until nothing moves")
+    tiles: list[Cell] | None = Field(
+        None, description="start positions `[x, y]` per tile, in the board's tile order (default: the board's own)"
+    )
+
+
+class Frame(BaseModel):
+    """A configuration: tile positions in the board's tile order, bonded groups."""
+
+    move: str | None = Field(description="the move that led here (null for the start)")
+    tiles: list[Cell]
+    polyominoes: list[list[int]] = Field(description="bonded groups as lists of tile indices")
+    moved: bool = Field(description="whether the move moved anything")
+    assembled: bool
+
+
+class SimulateResponse(BaseModel):
+    board_id: int
+    mode: Literal["step", "tilt"]
+    moves: str
+    frames: list[Frame]
+    assembled: bool = Field(description="whether the last frame shows the target assembled")
+
+
+# -- jobs -----------------------------------------------------------------------------
+
+
+class JobCreate(Strict):
+    board_id: int
+    planner: str | None = Field(None, description="a name from /api/planners (default: the service's default planner)")
+    timeout_s: float | None = Field(None, gt=0, description="seconds the planner may run (default and limit: see /api/health)")
+    options: dict[str, Any] = Field(default_factory=dict, description="planner options")
+    tiles: list[Cell] | None = Field(
+        None,
+        description="solve from this configuration: start positions `[x, y]` per tile in the board's tile order "
+        "(default: the board's own); frames and solution then start there",
+    )
+    max_nodes: int | None = Field(None, gt=0, description="stop with a budget failure after storing this many nodes")
+
+
+class Progress(BaseModel):
+    nodes: int | None = None
+    frontier: int | None = None
+    best_h: float | None = Field(None, description="best heuristic value so far")
+    elapsed: float | None = Field(None, description="seconds since the planner started")
+    phase: str | None = None
+    at: float | None = Field(None, description="when the report arrived (seconds since the epoch)")
+
+
+class ResultSummary(BaseModel):
+    status: str = Field(description="the planner's own status (may be `budget` where the job says `failed`)")
+    length: int
+    seconds: float
+    nodes: int
+    peak_mb: float
+    verified: bool
+    reason: str | None = None
+
+
+class Job(BaseModel):
+    id: int
+    board_id: int
+    planner: str
+    timeout_s: float
+    options: dict[str, Any]
+    tiles: list[Cell] | None = Field(description="the start configuration, if the job was given one")
+    max_nodes: int | None
+    status: JobStatus
+    reason: str | None
+    attempts: int = Field(description="times the job was started (a restart may run it again once)")
+    cancel_requested: bool
+    queue_position: int | None = Field(None, description="1 = next to start (queued jobs only)")
+    created: float
+    started: float | None
+    finished: float | None
+    worker_pid: int | None = Field(None, description="the job's process while it runs")
+    progress: Progress | None
+    result: ResultSummary | None
+    viewer_url: str
+    links: dict[str, str]
+
+
+class JobPage(BaseModel):
+    items: list[Job]
+    total: int
+    offset: int
+    limit: int
+    next: str | None = None
+
+
+class Solution(BaseModel):
+    job_id: int
+    board_id: int
+    planner: str
+    moves: str
+    length: int
+    verified: bool = Field(description="replayed step by step, the moves assemble the target")
+    tiles: list[Cell] | None = Field(description="the start configuration, if the job was given one")
+
+
+class JobFrames(BaseModel):
+    job_id: int
+    board_id: int
+    moves: str
+    frames: list[Frame]
+
+
+# -- planners and health ----------------------------------------------------------------
+
+
+class Planner(BaseModel):
+    name: str
+    summary: str
+    needs_seed: bool
+    complete: bool
+    optimal: bool
+    default: bool
+
+
+class Planners(BaseModel):
+    default: str
+    planners: list[Planner]
+
+
+class Health(BaseModel):
+    status: Literal["ok", "degraded"]
+    version: str
+    uptime_s: float
+    database: dict[str, Any]
+    executor: dict[str, Any]
+    jobs: dict[str, int]
+    limits: dict[str, Any]
+    viewer_url: str | None

@@ -1,0 +1,407 @@
+"""The service's SQLite store: boards, jobs, progress snapshots, results.
+
+One file in WAL mode (readers never wait for the writer), one connection per
+thread, a schema versioned with ``PRAGMA user_version`` and migrated forward
+on open. The job queue lives here too (jobs in status ``queued``, oldest
+first), so it survives a restart exactly like everything else.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+import time
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any, Iterable
+
+from tiltcore import formats
+from tiltcore.model import Instance
+
+#: Terminal job states; a job in one of them never changes again.
+FINAL = ("solved", "infeasible", "timeout", "cancelled", "failed")
+STATUSES = ("queued", "running", *FINAL)
+#: Times a job may start; one interrupted more often is failed ``interrupted``.
+MAX_ATTEMPTS = 2
+
+MIGRATIONS: list[str] = [
+    # 1: boards, jobs, progress snapshots
+    """
+    CREATE TABLE boards (
+        id INTEGER PRIMARY KEY AUTOINCREMENT,
+        created REAL NOT NULL,
+        name TEXT,
+        width INTEGER NOT NULL,
+        height INTEGER NOT NULL,
+        tiles INTEGER NOT NULL,
+        target_size INTEGER NOT NULL,
+        has_seed INTEGER NOT NULL,
+        source TEXT NOT NULL,
+        generator TEXT,
+        instance TEXT NOT NULL
+    );
+    CREATE TABLE jobs (
+        id INTEGER PRIMARY KEY AUTOINCREMENT,
+        board_id INTEGER NOT NULL REFERENCES boards(id) ON DELETE CASCADE,
+        planner TEXT NOT NULL,
+        timeout_s REAL NOT NULL,
+        max_nodes INTEGER,
+        options TEXT NOT NULL,
+        start TEXT,
+        status TEXT NOT NULL,
+        reason TEXT,
+        attempts INTEGER NOT NULL DEFAULT 0,
+        cancel_requested INTEGER NOT NULL DEFAULT 0,
+        created REAL NOT NULL,
+        started REAL,
+        finished REAL,
+        worker TEXT,
+        progress TEXT,
+        result TEXT
+    );
+    CREATE INDEX jobs_status ON jobs(status, id);
+    CREATE INDEX jobs_board ON jobs(board_id, id);
+    CREATE TABLE progress (
+        job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+        at REAL NOT NULL,
+        nodes INTEGER,
+        frontier INTEGER,
+        best_h REAL,
+        elapsed REAL,
+        phase TEXT
+    );
+    CREATE INDEX progress_job ON progress(job_id, at);
+    """,
+]
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+class StoreError(RuntimeError):
+    """A database the service cannot use (say, written by a newer version)."""
+
+
+class QueueFull(Exception):
+    """The queue already holds as many jobs as the service accepts."""
+
+    def __init__(self, queued: int, limit: int):
+        super().__init__(f"the queue holds {queued} jobs, its limit")
+        self.queued = queued
+        self.limit = limit
+
+
+def _loads(text: str | None) -> Any:
+    return None if text is None else json.loads(text)
+
+
+def _dumps(value: Any) -> str | None:
+    return None if value is None else json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+
+class Store:
+    """Access to the database file; safe to share between threads."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._local = threading.local()
+        self._conns: list[sqlite3.Connection] = []
+        self._lock = threading.Lock()
+        self._instances: OrderedDict[int, Instance] = OrderedDict()
+
+    # -- connections and schema ----------------------------------------------------
+    def open(self) -> "Store":
+        """Create the file if needed and bring its schema up to date."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        conn = self.conn()
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        if version > SCHEMA_VERSION:
+            raise StoreError(f"{self.path}: schema version {version} is newer than this service's ({SCHEMA_VERSION})")
+        for v in range(version, SCHEMA_VERSION):
+            with conn:
+                conn.executescript(f"BEGIN IMMEDIATE; {MIGRATIONS[v]}; PRAGMA user_version = {v + 1}; COMMIT;")
+        return self
+
+    def conn(self) -> sqlite3.Connection:
+        """This thread's connection (opened on first use)."""
+        c = getattr(self._local, "conn", None)
+        if c is None:
+            c = sqlite3.connect(self.path, timeout=30, isolation_level=None, check_same_thread=False)
+            c.row_factory = sqlite3.Row
+            c.execute("PRAGMA journal_mode=WAL")
+            c.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: durable across process crashes
+            c.execute("PRAGMA foreign_keys=ON")
+            c.execute("PRAGMA busy_timeout=30000")
+            self._local.conn = c
+            with self._lock:
+                self._conns.append(c)
+        return c
+
+    def close(self) -> None:
+        with self._lock:
+            for c in self._conns:
+                try:
+                    c.close()
+                except sqlite3.Error:  # pragma: no cover
+                    pass
+            self._conns.clear()
+        self._local = threading.local()
+
+    def _write(self, sql: str, args: Iterable[Any] = ()) -> sqlite3.Cursor:
+        return self.conn().execute(sql, tuple(args))
+
+    def ping(self) -> bool:
+        """True if the database answers a query."""
+        try:
+            return self.conn().execute("SELECT 1").fetchone()[0] == 1
+        except sqlite3.Error:
+            return False
+
+    # -- boards --------------------------------------------------------------------
+    def add_board(self, instance: Instance, source: str, generator: dict | None = None) -> dict:
+        """Store a board; return its row as a dict."""
+        doc = formats.to_native(instance)
+        cur = self._write(
+            "INSERT INTO boards (created, name, width, height, tiles, target_size, has_seed, source, generator, instance)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (time.time(), instance.name, instance.board.width, instance.board.height, len(instance.tiles),
+             len(instance.target), int(instance.has_seed), source, _dumps(generator), _dumps(doc)),
+        )
+        board_id = int(cur.lastrowid)
+        self._remember(board_id, instance)
+        return self.get_board(board_id)  # type: ignore[return-value]
+
+    _BOARD_COLS = "id, created, name, width, height, tiles, target_size, has_seed, source, generator"
+
+    def get_board(self, board_id: int) -> dict | None:
+        row = self.conn().execute(f"SELECT {self._BOARD_COLS} FROM boards WHERE id = ?", (board_id,)).fetchone()
+        return self._board(row) if row else None
+
+    def _board(self, row: sqlite3.Row) -> dict:
+        d = dict(row)
+        d["has_seed"] = bool(d["has_seed"])
+        d["generator"] = _loads(d["generator"])
+        return d
+
+    def board_document(self, board_id: int) -> dict | None:
+        """The board's instance in the native format, as stored."""
+        row = self.conn().execute("SELECT instance FROM boards WHERE id = ?", (board_id,)).fetchone()
+        return json.loads(row[0]) if row else None
+
+    def board_instance(self, board_id: int) -> Instance | None:
+        """The board's instance, parsed (cached: boards never change)."""
+        with self._lock:
+            inst = self._instances.get(board_id)
+            if inst is not None:
+                self._instances.move_to_end(board_id)
+                return inst
+        doc = self.board_document(board_id)
+        if doc is None:
+            return None
+        inst = formats.from_data(doc)
+        self._remember(board_id, inst)
+        return inst
+
+    def _remember(self, board_id: int, inst: Instance) -> None:
+        with self._lock:
+            self._instances[board_id] = inst
+            while len(self._instances) > 256:
+                self._instances.popitem(last=False)
+
+    def list_boards(self, offset: int, limit: int) -> tuple[list[dict], int]:
+        c = self.conn()
+        rows = c.execute(f"SELECT {self._BOARD_COLS} FROM boards ORDER BY id LIMIT ? OFFSET ?", (limit, offset)).fetchall()
+        total = c.execute("SELECT COUNT(*) FROM boards").fetchone()[0]
+        return [self._board(r) for r in rows], int(total)
+
+    def delete_board(self, board_id: int) -> bool:
+        """Delete a board and its jobs; True if it existed."""
+        cur = self._write("DELETE FROM boards WHERE id = ?", (board_id,))
+        with self._lock:
+            self._instances.pop(board_id, None)
+        return cur.rowcount > 0
+
+    # -- jobs ----------------------------------------------------------------------
+    def add_job(
+        self,
+        board_id: int,
+        planner: str,
+        timeout_s: float,
+        options: dict,
+        start: list | None,
+        max_nodes: int | None,
+        max_queue: int,
+    ) -> dict:
+        """Queue a job, or raise QueueFull when ``max_queue`` jobs already wait."""
+        c = self.conn()
+        c.execute("BEGIN IMMEDIATE")
+        try:
+            queued = c.execute("SELECT COUNT(*) FROM jobs WHERE status = 'queued'").fetchone()[0]
+            if queued >= max_queue:
+                raise QueueFull(queued, max_queue)
+            cur = c.execute(
+                "INSERT INTO jobs (board_id, planner, timeout_s, max_nodes, options, start, status, created)"
+                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?)",
+                (board_id, planner, timeout_s, max_nodes, _dumps(options), _dumps(start), time.time()),
+            )
+            c.execute("COMMIT")
+        except BaseException:
+            c.execute("ROLLBACK")
+            raise
+        return self.get_job(int(cur.lastrowid))  # type: ignore[return-value]
+
+    def get_job(self, job_id: int) -> dict | None:
+        row = self.conn().execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return self._job(row) if row else None
+
+    def _job(self, row: sqlite3.Row) -> dict:
+        d = dict(row)
+        for key in ("options", "start", "worker", "progress", "result"):
+            d[key] = _loads(d[key])
+        d["cancel_requested"] = bool(d["cancel_requested"])
+        return d
+
+    def queue_position(self, job_id: int) -> int:
+        """1 for the next job to start, 2 for the one after, ..."""
+        return int(self.conn().execute(
+            "SELECT COUNT(*) FROM jobs WHERE status = 'queued' AND id <= ?", (job_id,)
+        ).fetchone()[0])
+
+    def list_jobs(
+        self, board_id: int | None, statuses: list[str] | None, offset: int, limit: int
+    ) -> tuple[list[dict], int]:
+        where, args = [], []
+        if board_id is not None:
+            where.append("board_id = ?")
+            args.append(board_id)
+        if statuses:
+            where.append(f"status IN ({', '.join('?' * len(statuses))})")
+            args.extend(statuses)
+        clause = f"WHERE {' AND '.join(where)}" if where else ""
+        c = self.conn()
+        rows = c.execute(f"SELECT * FROM jobs {clause} ORDER BY id LIMIT ? OFFSET ?", (*args, limit, offset)).fetchall()
+        total = c.execute(f"SELECT COUNT(*) FROM jobs {clause}", args).fetchone()[0]
+        return [self._job(r) for r in rows], int(total)
+
+    def board_jobs(self, board_id: int, statuses: Iterable[str]) -> list[int]:
+        st = list(statuses)
+        rows = self.conn().execute(
+            f"SELECT id FROM jobs WHERE board_id = ? AND status IN ({', '.join('?' * len(st))})", (board_id, *st)
+        ).fetchall()
+        return [int(r[0]) for r in rows]
+
+    def counts(self) -> dict[str, int]:
+        """Jobs per status."""
+        rows = self.conn().execute("SELECT status, COUNT(*) FROM jobs GROUP BY status").fetchall()
+        out = {s: 0 for s in STATUSES}
+        out.update({r[0]: int(r[1]) for r in rows})
+        return out
+
+    def claim_next(self, worker: dict | None = None) -> dict | None:
+        """Move the oldest queued job to ``running`` (one more attempt) and return it."""
+        c = self.conn()
+        c.execute("BEGIN IMMEDIATE")
+        try:
+            row = c.execute("SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1").fetchone()
+            if row is None:
+                c.execute("COMMIT")
+                return None
+            c.execute(
+                "UPDATE jobs SET status = 'running', attempts = attempts + 1, started = ?, worker = ? WHERE id = ?",
+                (time.time(), _dumps(worker), row[0]),
+            )
+            c.execute("COMMIT")
+        except BaseException:
+            c.execute("ROLLBACK")
+            raise
+        return self.get_job(int(row[0]))
+
+    def set_worker(self, job_id: int, worker: dict) -> None:
+        self._write("UPDATE jobs SET worker = ? WHERE id = ?", (_dumps(worker), job_id))
+
+    def record_progress(self, job_id: int, report: dict) -> None:
+        """Keep the latest progress on the job and a snapshot in the history."""
+        now = time.time()
+        snap = dict(report, at=now)
+        c = self.conn()
+        with c:
+            c.execute("BEGIN")
+            c.execute("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'", (_dumps(snap), job_id))
+            c.execute(
+                "INSERT INTO progress (job_id, at, nodes, frontier, best_h, elapsed, phase)"
+                " SELECT ?, ?, ?, ?, ?, ?, ? WHERE EXISTS (SELECT 1 FROM jobs WHERE id = ?)",
+                (job_id, now, report.get("nodes"), report.get("frontier"), report.get("best_h"),
+                 report.get("elapsed"), report.get("phase"), job_id),
+            )
+
+    def progress_history(self, job_id: int, limit: int = 1000) -> list[dict]:
+        rows = self.conn().execute(
+            "SELECT at, nodes, frontier, best_h, elapsed, phase FROM progress WHERE job_id = ? ORDER BY at LIMIT ?",
+            (job_id, limit),
+        ).fetchall()
+        return [dict(r) for r in rows]
+
+    def finish_job(self, job_id: int, status: str, reason: str | None, result: dict | None) -> bool:
+        """Record a job's end state; False if it had already ended (or is gone)."""
+        assert status in FINAL, status
+        cur = self._write(
+            "UPDATE jobs SET status = ?, reason = ?, result = ?, finished = ?, worker = NULL"
+            " WHERE id = ? AND status IN ('queued', 'running')",
+            (status, reason, _dumps(result), time.time(), job_id),
+        )
+        return cur.rowcount > 0
+
+    def request_cancel(self, job_id: int) -> str | None:
+        """Cancel a job: ``cancelled`` (it was queued), ``requested`` (it runs), or its final status."""
+        c = self.conn()
+        cur = c.execute(
+            "UPDATE jobs SET status = 'cancelled', reason = 'cancelled before it started', finished = ?"
+            " WHERE id = ? AND status = 'queued'",
+            (time.time(), job_id),
+        )
+        if cur.rowcount:
+            return "cancelled"
+        cur = c.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'", (job_id,))
+        if cur.rowcount:
+            return "requested"
+        row = c.execute("SELECT status FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return row[0] if row else None
+
+    def requeue(self, job_id: int, count_attempt: bool = True) -> None:
+        """Put a running job back in the queue (on shutdown, without using up an attempt)."""
+        self._write(
+            "UPDATE jobs SET status = 'queued', worker = NULL, progress = NULL, started = NULL,"
+            f" attempts = attempts - {0 if count_attempt else 1} WHERE id = ? AND status = 'running'",
+            (job_id,),
+        )
+
+    def recover(self) -> tuple[list[int], list[int]]:
+        """After a restart: run interrupted jobs again once, fail those interrupted twice.
+
+        Returns the ids put back in the queue and the ids marked failed.
+        """
+        c = self.conn()
+        c.execute("BEGIN IMMEDIATE")
+        try:
+            rows = c.execute("SELECT id, attempts, cancel_requested FROM jobs WHERE status = 'running'").fetchall()
+            again, failed = [], []
+            now = time.time()
+            for job_id, attempts, cancel in rows:
+                if cancel:
+                    c.execute(
+                        "UPDATE jobs SET status = 'cancelled', reason = 'cancelled; the service stopped meanwhile',"
+                        " finished = ?, worker = NULL WHERE id = ?", (now, job_id))
+                elif attempts >= MAX_ATTEMPTS:
+                    c.execute(
+                        "UPDATE jobs SET status = 'failed', reason = 'interrupted', finished = ?, worker = NULL"
+                        " WHERE id = ?", (now, job_id))
+                    failed.append(int(job_id))
+                else:
+                    c.execute(
+                        "UPDATE jobs SET status = 'queued', worker = NULL, progress = NULL, started = NULL"
+                        " WHERE id = ?", (job_id,))
+                    again.append(int(job_id))
+            c.execute("COMMIT")
+        except BaseException:
+            c.execute("ROLLBACK")
+            raise
+        return again, failed
