@@ -59,7 +59,7 @@ def check_instance(inst: Instance, board: str, size: int, target_size: int, extr
     total = len(labels) * (len(labels) + 1) // 2
     assert 2 * sticking >= total
     # Bookkeeping.
-    assert inst.meta["board"] == board and inst.meta["size"] == size
+    assert inst.meta["board_type"] == board and inst.meta["size"] == size
     assert (inst.meta["target_size"], inst.meta["extra"], inst.meta["glues"]) == (target_size, extra, glues)
     assert inst.meta["fixed"] is fixed and inst.meta["generator_version"] == gen.GENERATOR_VERSION
 
@@ -156,7 +156,7 @@ def test_name_and_meta_record_the_parameters() -> None:
     inst = generate(board="cave", size=20, target_size=4, extra=1, glues=2, fixed=True, seed=7)
     assert inst.name == "cave_4_20_1_2_fixed_s7"
     assert inst.meta == {
-        "generator": "tiltcore.generate", "generator_version": gen.GENERATOR_VERSION, "board": "cave", "size": 20,
+        "generator": "tiltcore.generate", "generator_version": gen.GENERATOR_VERSION, "board_type": "cave", "size": 20,
         "target_size": 4, "extra": 1, "glues": 2, "fixed": True, "seed": 7,
     }
     back = formats.loads(formats.dumps(inst, "reference"))

@@ -360,7 +360,7 @@ def generate(
         meta = {
             "generator": "tiltcore.generate",
             "generator_version": GENERATOR_VERSION,
-            "board": board,
+            "board_type": board,  # not "board": a reference object_hook would take it for one
             "size": size,
             "target_size": target_size,
             "extra": extra,
