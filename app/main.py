@@ -8,6 +8,7 @@ the reverse order. ``uvicorn --factory app.main:create_app`` works too.
 
 from __future__ import annotations
 
+import importlib
 import logging
 import sys
 import threading
@@ -121,6 +122,11 @@ def _announce(s: Settings, executor: Any, links: ViewerLinks) -> None:
 def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
     """The FastAPI application for ``settings`` (default: from the environment)."""
     settings = settings or Settings.from_env()
+    for name in settings.planner_modules:  # plugins register planners in the API and in the workers
+        try:
+            importlib.import_module(name)
+        except ImportError as e:
+            raise SettingsError(f"TILT_PLANNER_MODULES: cannot import {name!r} ({e})") from None
     app = FastAPI(
         title="tilt", version=__version__, description=DESCRIPTION, lifespan=_lifespan,
         docs_url="/docs", redoc_url="/redoc", openapi_url="/openapi.json",
@@ -160,11 +166,11 @@ def serve(host: str | None = None, port: int | None = None) -> int:
         if port is not None:
             overrides["port"] = port
         settings = Settings.from_env(**overrides)
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        app = create_app(settings, announce=True)
     except SettingsError as e:
         print(f"tilt serve: {e}", file=sys.stderr)
         return 2
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    app = create_app(settings, announce=True)
     config = uvicorn.Config(
         app, host=settings.host, port=settings.port, log_level="info",
         access_log=settings.access_log, timeout_graceful_shutdown=5,

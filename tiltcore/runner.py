@@ -153,12 +153,15 @@ class Launcher:
 
     Methods are safe to call from several threads; one thread polling is the
     usual use. ``nice`` lowers the priority of every run so the owner (say,
-    the API) stays responsive while runs use all cores.
+    the API) stays responsive while runs use all cores. ``preload`` names
+    modules the launcher imports first: planner plugins that register more
+    planners. The launcher sees the owner's ``sys.path``.
     """
 
-    def __init__(self, warm: bool = True, nice: int = 0, ready_timeout: float = 600.0):
+    def __init__(self, warm: bool = True, nice: int = 0, preload: Iterable[str] = (), ready_timeout: float = 600.0):
         self.warm = warm
         self.nice = nice
+        self.preload = [m for m in preload if m]
         self.ready_timeout = ready_timeout
         self.pid: int | None = None
         self.warm_seconds: float | None = None
@@ -178,8 +181,9 @@ class Launcher:
         # Runs are single-threaded; pools of BLAS threads would only cost memory.
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
             env.setdefault(var, "1")
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
         code = "import sys; from tiltcore.runner import launcher_main; launcher_main(sys.argv[1:])"
-        args = [str(theirs.fileno()), str(os.getpid()), "1" if self.warm else "0", str(self.nice)]
+        args = [str(theirs.fileno()), str(os.getpid()), "1" if self.warm else "0", str(self.nice), ",".join(self.preload)]
         self._proc = subprocess.Popen(
             [sys.executable, "-c", code, *args], pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL,
         )
@@ -506,8 +510,8 @@ def wait_runs(runs: Iterable[PlannerRun], timeout: float) -> None:
 # -- the launcher process ---------------------------------------------------------------
 
 
-def _warm_up() -> float:
-    """Run every planner once on tiny instances so their kernels are loaded."""
+def _warm_up(names: list[str]) -> float:
+    """Run the named planners once on tiny instances so their kernels are loaded."""
     from . import planners
     from .model import Board, GlueRules, Tile
 
@@ -516,10 +520,12 @@ def _warm_up() -> float:
     rules = GlueRules.of([("a", "a")])
     loose = Instance(Board.open(4, 3), (Tile(0, 0, glue), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
     seeded = Instance(Board.open(4, 3), (Tile(0, 0, glue, fixed=True), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
-    for name in planners.names():
+    for name in names:
         for inst in (loose, seeded):
+            if time.perf_counter() - start > 120:
+                break
             try:
-                planners.solve(inst, name, timeout=20)
+                planners.solve(inst, name, timeout=10)
             except Exception:  # a planner that cannot take this instance warms on the other
                 pass
     return time.perf_counter() - start
@@ -528,14 +534,20 @@ def _warm_up() -> float:
 def launcher_main(argv: list[str]) -> None:
     """Entry point of the launcher process (started by :meth:`Launcher.start`)."""
     fd, owner, warm, nice = int(argv[0]), int(argv[1]), argv[2] == "1", int(argv[3])
+    preload = [m for m in (argv[4] if len(argv) > 4 else "").split(",") if m]
     sock = socket.socket(fileno=fd)
     _set_pdeathsig()
     if os.getppid() != owner:
         os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when we stop
-    from . import planners  # noqa: F401  (imported once, inherited by every run)
+    import importlib
 
-    seconds = _warm_up() if warm else 0.0
+    from . import planners  # imported once, inherited by every run
+
+    own = planners.names()  # plugins are not warmed: they may be anything
+    for name in preload:
+        importlib.import_module(name)
+    seconds = _warm_up(own) if warm else 0.0
     me = os.getpid()
     sock.send(pickle.dumps(("ready", me, seconds)))
     children: dict[int, int] = {}

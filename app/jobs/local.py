@@ -31,8 +31,12 @@ class LocalExecutor:
 
     kind = "local"
 
-    def __init__(self, store: Store, workers: int, job_max_mb: float | None, grace: float, nice: int, tick: float = 0.05):
+    def __init__(
+        self, store: Store, workers: int, job_max_mb: float | None, grace: float, nice: int,
+        preload: tuple[str, ...] = (), tick: float = 0.05,
+    ):
         self.store = store
+        self.preload = preload
         self.workers = workers
         self.job_max_mb = job_max_mb
         self.grace = grace
@@ -100,7 +104,7 @@ class LocalExecutor:
     # -- the dispatcher thread ----------------------------------------------------------
     def _loop(self) -> None:
         # The launcher is started from this thread, which lives as long as the executor.
-        self._launcher = Launcher(nice=self.nice).start()
+        self._launcher = Launcher(nice=self.nice, preload=self.preload).start()
         while not self._stopping.is_set():
             try:
                 self._step()
@@ -193,7 +197,7 @@ class LocalExecutor:
             del self.runs[job_id]
             self.store.finish_job(job_id, "failed", "worker launcher died", None)
         self._launcher_restarts += 1
-        self._launcher = Launcher(nice=self.nice).start()
+        self._launcher = Launcher(nice=self.nice, preload=self.preload).start()
         time.sleep(min(5.0, 0.5 * self._launcher_restarts))
 
     def _drain_wake(self) -> None:
