@@ -1,0 +1,121 @@
+"""The viewer: a viser scene next to the API that shows boards and plays plans.
+
+:class:`Viewer` runs one viser server (its own thread and port). The service
+serves the viewer page through :attr:`Viewer.router` at
+``/viewer/board/{id}`` and ``/viewer/job/{id}``, so a link opens that board or
+that job's plan directly; every browser tab becomes its own
+:class:`~app.viewer.session.Session`. The viewer reads boards and jobs only
+through the HTTP API at ``api_url``.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import viser
+
+from tiltcore.model import Instance
+
+from .api import ServiceClient, ServiceError, base_url
+from .page import PAGE_KEY, make_router, parse_page
+from .session import Session
+
+__all__ = ["Viewer", "Session", "ServiceError"]
+
+log = logging.getLogger("tilt.viewer")
+
+
+class Viewer:
+    """The viser scene server for the tilt service, one session per browser tab."""
+
+    def __init__(self, api_url: str, host: str, port: int):
+        self.api_url = base_url(api_url)
+        self.host = host
+        self.requested_port = port
+        self.port: int | None = None
+        self.api = ServiceClient(self.api_url)
+        self.server: viser.ViserServer | None = None
+        self.sessions: dict[int, Session] = {}
+        self._lock = threading.Lock()
+        self.router = make_router(self)
+
+    # -- links ---------------------------------------------------------------------
+    def board_url(self, board_id: object) -> str:
+        """The page that opens this board."""
+        return f"{self.api_url}/viewer/board/{board_id}"
+
+    def job_url(self, job_id: object) -> str:
+        """The page that opens this job: its live status, then its plan."""
+        return f"{self.api_url}/viewer/job/{job_id}"
+
+    @property
+    def url(self) -> str:
+        """The viewer's front page (pick a board there)."""
+        return f"{self.api_url}/viewer"
+
+    # -- life cycle ------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the viser server (viser moves to the next port if this one is taken)."""
+        if self.server is not None:
+            return
+        self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
+        self.port = self.server.get_port()
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        print(f"tilt viewer: {self.url} (scene server on {self.host}:{self.port})", flush=True)
+
+    def stop(self) -> None:
+        """Stop every session and the viser server; frees the port."""
+        with self._lock:
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        for s in sessions:
+            s.close()
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+        self.port = None
+        self.api.close()
+        self.api = ServiceClient(self.api_url)
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session = Session(self, client)
+        with self._lock:
+            self.sessions[client.client_id] = session
+        try:
+            path = client.local_storage.get_item(PAGE_KEY, timeout=10.0)
+        except (RuntimeError, TimeoutError):
+            path = None
+        try:
+            session.open(parse_page(path))
+        except Exception as e:  # never leave a tab blank without a word
+            log.exception("viewer session %s failed to open %s", client.client_id, path)
+            session.ready.set()
+            client.add_notification("Viewer error", str(e), color="red")
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+
+    # -- jobs -----------------------------------------------------------------------------
+    def submit_from(self, board_id: str | None, instance: Instance, planner: str, timeout_s: float,
+                    moved: bool) -> str:
+        """Submit a solve job for ``instance`` (a board's tiles possibly moved); the job id.
+
+        A moved configuration goes to the service as the job's start positions
+        (``tiles``); a service without that field gets it as a new board.
+        """
+        if board_id is None:
+            return self.api.submit(self.api.create_board(instance), planner, timeout_s)
+        if not moved:
+            return self.api.submit(board_id, planner, timeout_s)
+        tiles = [[t.x, t.y] for t in instance.tiles]
+        try:
+            return self.api.submit(board_id, planner, timeout_s, extra={"tiles": tiles})
+        except ServiceError as e:
+            if "tiles" not in str(e) or " 422 " not in f" {e} ":
+                raise
+        return self.api.submit(self.api.create_board(instance), planner, timeout_s)
