@@ -62,7 +62,7 @@ class Context:
     started: float = field(default_factory=time.time)
 
 
-def get_context(request: Request) -> Context:
+async def get_context(request: Request) -> Context:
     ctx = getattr(request.app.state, "ctx", None)
     if ctx is None:  # only while starting or stopping
         raise ApiError(503, "service", "the service is starting or stopping; retry in a moment")

@@ -24,6 +24,8 @@ log = logging.getLogger("tilt.jobs")
 
 #: Seconds between two looks at the store for cancel requests made elsewhere.
 CANCEL_SCAN = 1.0
+#: Seconds between two looks at the queue when nobody knocked (jobs queued by another process).
+CLAIM_EVERY = 1.0
 
 
 class LocalExecutor:
@@ -54,6 +56,8 @@ class LocalExecutor:
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
         self._last_scan = 0.0
+        self._claim = True  # look at the queue on the next step
+        self._last_claim = 0.0
 
     # -- the API's verbs ---------------------------------------------------------------
     def start(self) -> None:
@@ -119,13 +123,17 @@ class LocalExecutor:
         if not launcher.alive:
             self._launcher_died()
             return
-        if launcher.ready:
+        now = time.monotonic()
+        if launcher.ready and len(self.runs) < self.workers and (self._claim or now - self._last_claim > CLAIM_EVERY):
+            self._claim = False
+            self._last_claim = now
             self._fill_slots()
         handles: list = [self._wake_r]
         if not launcher.ready:
             handles.append(launcher)
         _wait(list(self.runs.values()), handles, self.tick)
-        self._drain_wake()
+        if self._drain_wake():
+            self._claim = True
         self._forward_cancels()
         for job_id, run in list(self.runs.items()):
             reports = run.poll()
@@ -133,6 +141,7 @@ class LocalExecutor:
                 self.store.record_progress(job_id, reports[-1])
             if run.done:
                 self._record(job_id, run)
+                self._claim = True
 
     def _fill_slots(self) -> None:
         while len(self.runs) < self.workers and not self._stopping.is_set():
@@ -200,12 +209,15 @@ class LocalExecutor:
         self._launcher = Launcher(nice=self.nice, preload=self.preload).start()
         time.sleep(min(5.0, 0.5 * self._launcher_restarts))
 
-    def _drain_wake(self) -> None:
+    def _drain_wake(self) -> bool:
+        """Empty the wake-up pipe; True if someone had knocked."""
+        knocked = False
         try:
             while os.read(self._wake_r, 4096):
-                pass
+                knocked = True
         except (BlockingIOError, OSError):
             pass
+        return knocked
 
     def _shutdown(self) -> None:
         for job_id, run in list(self.runs.items()):

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import SHARED, create_board, tiny_doc
+from service_support import SHARED, create_board, tiny_doc
 from tiltcore import formats
 from tiltcore.sim import replay
 

@@ -10,7 +10,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.main import create_app
-from conftest import create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc, wait_job, wait_progress
+from service_support import create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc, wait_job, wait_progress
 from tiltcore import formats
 from tiltcore.sim import verify
 

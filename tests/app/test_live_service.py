@@ -10,7 +10,7 @@ import signal
 
 import httpx
 
-from conftest import LiveServer, create_board, process_gone, submit, tiny_doc, wait_job, wait_progress
+from service_support import LiveServer, create_board, process_gone, submit, tiny_doc, wait_job, wait_progress
 from tiltcore import formats
 from tiltcore.sim import verify
 

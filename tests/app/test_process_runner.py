@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import LONG, PLUGIN, process_gone, tiny_doc
+from service_support import LONG, PLUGIN, process_gone, tiny_doc
 from tiltcore import formats
 from tiltcore.runner import Launcher, PlannerRun, describe_exit, run
 

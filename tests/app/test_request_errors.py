@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from conftest import create_board, tiny_doc
+from service_support import create_board, tiny_doc
 
 BOARD = "<board>"  # stands for the id of a real board in paths and bodies
 

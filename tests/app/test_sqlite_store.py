@@ -8,7 +8,7 @@ import pytest
 
 from app.store import MAX_ATTEMPTS, SCHEMA_VERSION, QueueFull, Store, StoreError
 from tiltcore import formats
-from conftest import tiny_doc
+from service_support import tiny_doc
 
 
 @pytest.fixture
