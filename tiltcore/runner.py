@@ -42,7 +42,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_any
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, Iterator
 
 from .model import Instance
 
@@ -496,6 +496,64 @@ def run(
         options=options, max_nodes=max_nodes, max_mb=max_mb, grace=grace,
     )
     return r.start().wait(on_progress, stop)
+
+
+@dataclass
+class Task:
+    """One run for :func:`run_all`: ``key`` comes back with its outcome."""
+
+    key: Any
+    instance: Instance
+    planner: str
+    timeout: float
+    options: dict = field(default_factory=dict)
+    max_nodes: int | None = None
+
+
+def run_all(
+    tasks: Iterable[Task],
+    workers: int,
+    *,
+    max_mb: float | None = None,
+    grace: float = 3.0,
+    launcher: Launcher | None = None,
+    on_progress: Callable[[Any, dict], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> Iterator[tuple[Any, Outcome]]:
+    """Run ``tasks`` at most ``workers`` at a time; yield ``(key, outcome)`` as each ends.
+
+    Tasks are taken lazily, in order. When ``stop`` turns true the running
+    ones are cancelled (and still yielded) and no more are started — the
+    building block of a resumable sweep.
+    """
+    lau = launcher or default_launcher()
+    todo = iter(tasks)
+    running: dict[int, tuple[Any, PlannerRun]] = {}
+    exhausted = stopping = False
+    while True:
+        if not stopping and stop is not None and stop():
+            stopping = True
+            for _, r in running.values():
+                r.cancel()
+        while not (exhausted or stopping) and len(running) < workers:
+            t = next(todo, None)
+            if t is None:
+                exhausted = True
+                break
+            r = PlannerRun(lau, t.instance, t.planner, t.timeout, options=t.options, max_nodes=t.max_nodes,
+                           max_mb=max_mb, grace=grace).start()
+            running[r.token] = (t.key, r)
+        if not running:
+            return
+        wait_runs([r for _, r in running.values()], 0.05)
+        for token, (key, r) in list(running.items()):
+            for p in r.poll():
+                if on_progress is not None:
+                    on_progress(key, p)
+            if r.done:
+                del running[token]
+                assert r.outcome is not None
+                yield key, r.outcome
 
 
 def wait_runs(runs: Iterable[PlannerRun], timeout: float) -> None:

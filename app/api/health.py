@@ -22,7 +22,9 @@ async def health(ctx: Ctx) -> JSONResponse:
     db_ok = ctx.store.ping()
     executor = ctx.executor.stats()
     jobs = ctx.store.counts() if db_ok else {}
-    ok = db_ok and executor.get("alive", True)
+    # Workers that keep failing to come up make the service unable to run jobs.
+    workers_ok = executor.get("ready", True) or not executor.get("launcher_restarts")
+    ok = db_ok and executor.get("alive", True) and workers_ok
     body = {
         "status": "ok" if ok else "degraded",
         "version": __version__,

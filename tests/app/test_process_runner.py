@@ -108,3 +108,21 @@ def test_stopping_the_launcher_ends_its_runs(tiny):
 def test_exit_descriptions():
     assert "SIGKILL" in describe_exit(-9) and "out of memory" in describe_exit(-9)
     assert "code 3" in describe_exit(3)
+
+
+def test_run_all_runs_tasks_a_few_at_a_time_and_yields_every_one(launcher, tiny):
+    from tiltcore.runner import Task, run_all
+
+    tasks = [Task(i, tiny, "bfs" if i % 2 else "test-crash", 10) for i in range(5)]
+    seen = dict(run_all(tasks, 2, launcher=launcher))
+    assert sorted(seen) == list(range(5))
+    assert all(seen[i].status == ("solved" if i % 2 else "failed") for i in range(5))
+
+
+def test_run_all_stops_when_asked(launcher, tiny):
+    from tiltcore.runner import Task, run_all
+
+    tasks = (Task(i, tiny, "test-sleep", 60) for i in range(10))
+    progress = []
+    out = list(run_all(tasks, 2, launcher=launcher, on_progress=lambda k, p: progress.append(k), stop=lambda: bool(progress)))
+    assert len(out) == 2 and all(o.status == "cancelled" for _, o in out)
