@@ -39,7 +39,7 @@ GLUE_PALETTE = [
 #: Softer colours for tiles (by glue type or by polyomino).
 TILE_PALETTE = [
     (255, 214, 102), (128, 200, 230), (170, 220, 130), (250, 160, 150), (196, 170, 230),
-    (120, 215, 200), (250, 190, 120), (230, 170, 210), (210, 210, 120), (160, 190, 250),
+    (120, 215, 200), (250, 190, 120), (230, 170, 210), (210, 210, 120), (150, 175, 230),
 ]
 
 
@@ -167,7 +167,7 @@ def target_outline(instance: Instance) -> np.ndarray:
 TILE_SIZE = 0.86
 EDGE_SIZE = 0.96
 EDGE = (70, 74, 82)
-HALO = (235, 120, 0)
+HALO = (235, 120, 30)
 HALO_FROM = 48  # boards at least this wide get a ring around every tile, to find them at a glance
 # Edge order N, E, S, W; world offsets of a glue mark and its size (x, y, z).
 _MARK_OFFSET = {0: (0.0, 0.32), 1: (0.32, 0.0), 2: (0.0, -0.32), 3: (-0.32, 0.0)}
