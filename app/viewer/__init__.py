@@ -61,9 +61,13 @@ class Viewer:
             return
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.port = self.server.get_port()
+        # Sent to every tab as it connects, before its session is built: the default
+        # HDRI environment costs seconds per page load in software WebGL.
+        self.server.scene.configure_environment_map(hdri=None)
+        self.server.scene.configure_default_lights(enabled=False, cast_shadow=False)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
-        print(f"tilt viewer: {self.url} (scene server on {self.host}:{self.port})", flush=True)
+        log.info("viewer at %s (scene server on %s:%s)", self.url, self.host, self.port)
 
     def stop(self) -> None:
         """Stop every session and the viser server; frees the port."""

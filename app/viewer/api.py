@@ -117,9 +117,13 @@ class ServiceClient:
             raise ServiceError(f"board {board_id}: {e}") from None
         return inst, body if isinstance(body, dict) else {}
 
-    def boards(self) -> list[dict]:
-        """Boards the service holds (as listed by GET /api/boards)."""
-        return [b for b in _items(self._get("/boards"), "boards") if isinstance(b, dict)]
+    def boards(self, most: int = 500) -> list[dict]:
+        """The newest ``most`` boards the service holds, oldest first."""
+        body = self._get("/boards", limit=most)
+        total = body.get("total") if isinstance(body, dict) else None
+        if isinstance(total, int) and total > most:  # the list is paged oldest first
+            body = self._get("/boards", limit=most, offset=total - most)
+        return [b for b in _items(body, "boards") if isinstance(b, dict)]
 
     def create_board(self, instance: Instance) -> str:
         """Store an instance as a new board; its id."""

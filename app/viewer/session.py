@@ -10,6 +10,7 @@ catches up smoothly.
 from __future__ import annotations
 
 import html
+import logging
 import threading
 import time
 from collections import deque
@@ -27,6 +28,8 @@ from .tracks import HandTrack, PlanTrack, Transition
 
 if TYPE_CHECKING:
     from . import Viewer
+
+log = logging.getLogger("tilt.viewer")
 
 FPS = 30.0
 HAND_STEP_S = 0.2  # one step by hand
@@ -68,6 +71,7 @@ class Session:
         self._abort = False
         self._shown: Frame | None = None
         self._was_assembled = False
+        self._board_ids: dict[str, str] = {}
         self._worker = threading.Thread(target=self._run, daemon=True, name=f"tilt-viewer-{client.client_id}")
 
     # -- life cycle ------------------------------------------------------------------
@@ -78,12 +82,12 @@ class Session:
         scene.configure_environment_map(hdri=None)  # the default HDRI costs seconds per load in software WebGL
         scene.configure_default_lights(enabled=False, cast_shadow=False)
         scene.add_light_ambient("/light/ambient", intensity=AMBIENT)  # flat colours, see scene.albedo
-        self._build_gui(first="plan" if page and page[0] == "job" else "hand")
+        self._build_gui(first="plan" if page and page[0] == "job" else "hand", chooser=page is None)
         self._worker.start()
         try:
             if page is None:
-                self._set_header("<b>tilt viewer</b>: open a board below.")
-                self.open_folder.expand_by_default = True
+                self._set_header("<b>tilt viewer</b>: pick a board below, or open a board's or job's viewer link.")
+                self._list_boards()
             elif page[0] == "board":
                 self.load_board(page[1])
             else:
@@ -106,7 +110,7 @@ class Session:
         self.client.add_notification("Cannot open", message, color="red", with_close_button=True)
 
     # -- GUI -----------------------------------------------------------------------------
-    def _build_gui(self, first: str) -> None:
+    def _build_gui(self, first: str, chooser: bool = False) -> None:
         gui = self.client.gui
         self.header = gui.add_html("<b>tilt viewer</b>", order=0)
         order_plan, order_hand = (1, 2) if first == "plan" else (2, 1)
@@ -147,7 +151,7 @@ class Session:
             self.fit_button = gui.add_button("Fit board to view", icon=viser.Icon.FOCUS_CENTERED)
             self.legend = gui.add_html("")
 
-        self.open_folder = gui.add_folder("Open another board", order=5, expand_by_default=False)
+        self.open_folder = gui.add_folder("Open another board", order=0.5 if chooser else 5, expand_by_default=chooser)
         with self.open_folder:
             self.board_dropdown = gui.add_dropdown("Board", ("(refresh the list)",))
             self.open_group = gui.add_button_group("Boards", ("Refresh", "Open"))
@@ -174,7 +178,7 @@ class Session:
             cmd.on_trigger(lambda e, d=d: self.tilt(d))
         gui.add_command("Undo move", hotkey="Z").on_trigger(lambda e: self.undo())
         gui.add_command("Redo move", hotkey="Y").on_trigger(lambda e: self.redo())
-        gui.add_command("Play or pause the plan", hotkey="space").on_trigger(lambda e: self.toggle_play())
+        gui.add_command("Play or pause the plan", hotkey="P").on_trigger(lambda e: self.toggle_play())
 
     def _set_header(self, text: str) -> None:
         self.header.content = f"<div style='font-size:0.9em'>{text}</div>"
@@ -463,6 +467,9 @@ class Session:
             self.job = job
             self._show_job(job_id, job)
             if str(job.get("status")) in TERMINAL:
+                if job.get("status") != "solved":
+                    self.client.add_notification(f"Job {job_id}: {job.get('status')}", str(job.get("reason") or "no plan"),
+                                                 color="orange", auto_close_seconds=10.0)
                 break
             time.sleep(0.5)
         if self.closed or self.job_id != job_id or job.get("status") != "solved" or base is None:
@@ -480,32 +487,38 @@ class Session:
         self._load_plan(plan)
 
     def _show_job(self, job_id: str, job: dict) -> None:
+        """The job's live status: state, time, nodes, best heuristic value, progress bar."""
         status = str(job.get("status", "?"))
         prog = job.get("progress") or {}
-        bits = [f"<b>Job {html.escape(job_id)}</b>", html.escape(str(job.get("planner", ""))), f"<b>{html.escape(status)}</b>"]
-        elapsed = prog.get("elapsed", job.get("seconds"))
+        result = job.get("result") or {}
+        colour = {"solved": "#1b7f3a", "running": "#1565c0"}.get(status, "#b00020" if status in TERMINAL else "#555")
+        bits = [f"<b>Job {html.escape(job_id)}</b>", html.escape(str(job.get("planner", ""))),
+                f"<b style='color:{colour}'>{html.escape(status)}</b>"]
+        if status == "queued" and job.get("queue_position"):
+            bits[-1] += f" (#{job['queue_position']})"
+        if prog.get("phase"):
+            bits.append(html.escape(str(prog["phase"])))
+        elapsed = prog.get("elapsed", result.get("seconds"))
         if isinstance(elapsed, (int, float)):
             bits.append(f"{elapsed:.1f} s")
-        nodes = prog.get("nodes", job.get("nodes"))
+        nodes = prog.get("nodes", result.get("nodes"))
         if isinstance(nodes, (int, float)):
             bits.append(f"{int(nodes):,} nodes")
-        if prog.get("best_h") is not None:
+        if prog.get("best_h") is not None and status not in TERMINAL:
             bits.append(f"best h {html.escape(str(prog['best_h']))}")
-        if job.get("error") or job.get("message"):
-            bits.append(html.escape(str(job.get("error") or job.get("message"))))
+        if status == "solved" and result.get("length") is not None:
+            bits.append(f"{result['length']} steps")
+        reason = job.get("reason") or result.get("reason")
+        if reason and status != "solved":
+            bits.append(html.escape(str(reason)))
         self.job_html.content = "<div style='font-size:0.85em'>" + " · ".join(b for b in bits if b) + "</div>"
         running = status not in TERMINAL
         self.cancel_button.visible = running
+        self.job_progress.visible = running
         timeout = job.get("timeout_s")
-        if running and isinstance(elapsed, (int, float)) and isinstance(timeout, (int, float)) and timeout > 0:
-            self.job_progress.visible = True
-            self.job_progress.value = float(min(100.0, 100.0 * elapsed / timeout))
-        else:
-            self.job_progress.visible = running
-            if running:
-                self.job_progress.value = 0.0
-        if not running:
-            self.job_progress.visible = False
+        if running:
+            frac = elapsed / timeout if isinstance(elapsed, (int, float)) and isinstance(timeout, (int, float)) and timeout > 0 else 0.0
+            self.job_progress.value = float(max(0.0, min(100.0, 100.0 * frac)))
 
     def _load_plan(self, plan: PlanTrack) -> None:
         with self.cond:
@@ -561,26 +574,30 @@ class Session:
                     self.scene.show(self._shown)
                 self.legend.content = self.scene.legend_html()
 
+    def _list_boards(self) -> None:
+        """Fill the board dropdown from the service's list."""
+        try:
+            boards = self.api.boards()
+        except ServiceError as e:
+            self.client.add_notification("Cannot list boards", str(e), color="red", auto_close_seconds=8.0)
+            return
+        labels = []
+        self._board_ids = {}
+        for b in reversed(boards):  # newest first
+            bid = b.get("id")
+            if bid is None:
+                continue
+            size = f" {b['width']}×{b['height']}" if "width" in b and "height" in b else ""
+            label = f"{bid}: {b.get('name') or 'board'}{size}"
+            self._board_ids[label] = str(bid)
+            labels.append(label)
+        self.board_dropdown.options = tuple(labels) or ("(no boards)",)
+
     def _on_open_group(self, event: Any) -> None:
         if event.target.value == "Refresh":
-            try:
-                boards = self.api.boards()
-            except ServiceError as e:
-                self.client.add_notification("Cannot list boards", str(e), color="red", auto_close_seconds=8.0)
-                return
-            labels = []
-            self._board_ids = {}
-            for b in boards[-200:]:
-                bid = b.get("id")
-                if bid is None:
-                    continue
-                size = f" {b['width']}×{b['height']}" if "width" in b and "height" in b else ""
-                label = f"{bid}: {b.get('name') or 'board'}{size}"
-                self._board_ids[label] = str(bid)
-                labels.append(label)
-            self.board_dropdown.options = tuple(labels) or ("(no boards)",)
+            self._list_boards()
             return
-        bid = getattr(self, "_board_ids", {}).get(str(self.board_dropdown.value))
+        bid = self._board_ids.get(str(self.board_dropdown.value))
         if bid is None:
             return
         try:
@@ -668,10 +685,10 @@ class Session:
             tr, step_s = item
             try:
                 self._animate(tr, step_s / (1 + pending))
-            except Exception:  # the client went away mid-motion
+            except Exception:  # a drawing error must not end the tab's motion for good
                 if self.closed:
                     return
-                raise
+                log.exception("viewer session %s: drawing failed", self.client.client_id)
 
     def _animate(self, tr: Transition, step_s: float) -> None:
         scene = self.scene

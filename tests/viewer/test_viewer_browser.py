@@ -70,7 +70,7 @@ def tiles_drawn_at(page: Any, session: Any, xy: tuple) -> bool:
 def test_board_link_opens_the_board_with_walls_and_tiles_visible(service, tabs):
     board = service.board(domino_doc())
     assert board["viewer_url"].endswith(f"/viewer/board/{board['id']}")
-    page, s = tabs.open(board["viewer_url"])
+    page, s = tabs.open_ok(board["viewer_url"])
     assert s.page == ("board", str(board["id"]))
     assert page.get_by_text(f"Board {board['id']} · domino").is_visible()
 
@@ -93,7 +93,7 @@ def test_board_link_opens_the_board_with_walls_and_tiles_visible(service, tabs):
 
 def test_click_on_E_moves_the_tiles_as_the_simulator_says(service, tabs):
     board = service.board(domino_doc())
-    page, s = tabs.open(board["viewer_url"])
+    page, s = tabs.open_ok(board["viewer_url"])
     sim = Simulator(formats.from_data(domino_doc()))
     assert sim.step("E")
     expected = sim.xy()
@@ -125,7 +125,7 @@ def test_click_on_E_moves_the_tiles_as_the_simulator_says(service, tabs):
 
 def test_an_arrow_key_tilts_without_turning_the_camera(service, tabs):
     board = service.board(domino_doc())
-    page, s = tabs.open(board["viewer_url"])
+    page, s = tabs.open_ok(board["viewer_url"])
     wait_for(lambda: s.shown() is not None, 10, "the board drawn")
     time.sleep(0.5)  # let the camera report its pose
     before = np.array(s.client.camera.position), np.array(s.client.camera.look_at)
@@ -153,7 +153,7 @@ def test_a_jobs_plan_played_to_the_end_shows_the_assembled_notice(service, tabs)
     board = service.board(domino_doc())
     job = service.solved_job(board["id"])
     assert job["viewer_url"].endswith(f"/viewer/job/{job['id']}")
-    page, s = tabs.open(job["viewer_url"])
+    page, s = tabs.open_ok(job["viewer_url"])
     assert s.page == ("job", str(job["id"]))
     plan = wait_for(lambda: s.plan, 30, "the job's plan")
     moves = service.http.get(f"/jobs/{job['id']}/solution").json()["moves"]
@@ -177,7 +177,7 @@ def test_a_jobs_plan_played_to_the_end_shows_the_assembled_notice(service, tabs)
 
 def test_solve_from_here_submits_a_job_and_plays_its_plan(service, tabs):
     board = service.board(domino_doc())
-    page, s = tabs.open(board["viewer_url"])
+    page, s = tabs.open_ok(board["viewer_url"])
     page.get_by_role("button", name="S", exact=True).click()
     wait_for(lambda: s.hand.current.path == "S", 10, "the step S")
     here = s.configuration()
@@ -197,8 +197,8 @@ def test_solve_from_here_submits_a_job_and_plays_its_plan(service, tabs):
 def test_two_tabs_stay_independent(service, tabs):
     a = service.board(domino_doc("left"))
     b = service.board(domino_doc("right"))
-    page_a, sa = tabs.open(a["viewer_url"])
-    page_b, sb = tabs.open(b["viewer_url"])
+    page_a, sa = tabs.open_ok(a["viewer_url"])
+    page_b, sb = tabs.open_ok(b["viewer_url"])
     assert sa is not sb and sa.board_id == str(a["id"]) and sb.board_id == str(b["id"])
     start = tuple(t.cell for t in sa.instance.tiles)
 
@@ -221,7 +221,7 @@ def test_a_120x120_board_loads_within_a_bound_for_software_rendering(service, ta
     inst = generate("maze", 120, 5, 3, 2, fixed=True, seed=3)
     board = service.board(formats.to_native(inst))
     t0 = time.monotonic()
-    page, s = tabs.open(board["viewer_url"], timeout=60)
+    page, s = tabs.open_ok(board["viewer_url"], timeout=60)
 
     def drawn() -> bool:
         img = screenshot(page)
@@ -234,3 +234,27 @@ def test_a_120x120_board_loads_within_a_bound_for_software_rendering(service, ta
     sim.step(d)
     page.get_by_role("button", name=d, exact=True).click()
     wait_for(lambda: s.configuration() == sim.xy(), 10, f"a step {d} on the big board")
+
+
+def test_a_running_job_shows_live_status_and_can_be_cancelled(service, tabs):
+    # Plain breadth-first search on a 40x40 cave with nine tiles runs far past this test.
+    inst = generate("cave", 40, 6, 3, 2, fixed=True, seed=1)
+    board = service.board(formats.to_native(inst))
+    r = service.http.post("/jobs", json={"board_id": board["id"], "planner": "bfs", "timeout_s": 120})
+    assert r.status_code == 202, r.text
+    job = r.json()
+    page, s = tabs.open_ok(job["viewer_url"])
+    wait_for(lambda: s.job and s.job.get("status") == "running", 30, "the job to run")
+    wait_for(lambda: page.get_by_text("running", exact=True).first.is_visible(), 10, "the live status")
+    wait_for(lambda: (s.job.get("progress") or {}).get("nodes"), 30, "progress from the planner")
+    wait_for(lambda: page.get_by_text("nodes").first.is_visible(), 10, "the node count on the page")
+    page.get_by_role("button", name="Cancel job").click()
+    wait_for(lambda: s.job.get("status") == "cancelled", 30, "the job to be cancelled")
+    wait_for(lambda: page.get_by_text("cancelled", exact=True).first.is_visible(), 10, "the cancelled status")
+    assert s.plan is None
+
+
+def test_a_link_to_a_missing_board_says_so(service, tabs):
+    page, s = tabs.open(f"{service.url}/viewer/board/987654")
+    assert s.error and "404" in s.error
+    wait_for(lambda: page.get_by_text("Cannot open", exact=True).first.is_visible(), 10, "the error")

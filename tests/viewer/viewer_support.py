@@ -99,8 +99,14 @@ class Tabs:
             return next((s for s in fresh if s.ready.is_set()), None)
 
         s = wait_for(session, timeout, f"a viewer session for {url}")
+        if s.error is None:
+            close_notices(page)
+        return page, s
+
+    def open_ok(self, url: str, timeout: float = 60.0) -> tuple[Any, Any]:
+        """Like :meth:`open`, for a link that must open without an error."""
+        page, s = self.open(url, timeout)
         assert s.error is None, s.error
-        close_notices(page)
         return page, s
 
     def close(self) -> None:
