@@ -10,6 +10,8 @@ through the HTTP API at ``api_url``.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import threading
 
@@ -59,7 +61,9 @@ class Viewer:
         """Start the viser server (viser moves to the next port if this one is taken)."""
         if self.server is not None:
             return
-        self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
+        # viser prints its own address; people should open the pages under /viewer instead.
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.port = self.server.get_port()
         # Sent to every tab as it connects, before its session is built: the default
         # HDRI environment costs seconds per page load in software WebGL.
@@ -77,7 +81,8 @@ class Viewer:
         for s in sessions:
             s.close()
         if self.server is not None:
-            self.server.stop()
+            with contextlib.redirect_stdout(io.StringIO()):
+                self.server.stop()
             self.server = None
         self.port = None
         self.api.close()

@@ -221,6 +221,11 @@ class BoardScene:
         self.kind_colors = {k: palette_color(TILE_PALETTE, i) for i, k in enumerate(self.kinds)}
         self.marks = [(i, e) for i, t in enumerate(tiles) for e in range(4) if t.glues[e] is not None]
         self.bond_slots = [Bond(i, e) for i in range(self.n) for e in (1, 2)]
+        # Where marks and bond bars sit relative to their tile, as arrays for fast updates.
+        self._mark_tile = np.array([i for i, _ in self.marks], dtype=np.int64)
+        self._mark_offset = np.array([_MARK_OFFSET[e] for _, e in self.marks], dtype=np.float32).reshape(-1, 2)
+        self._bond_tile = np.array([b.tile for b in self.bond_slots], dtype=np.int64)
+        self._bond_offset = np.array([_BOND_OFFSET[b.edge] for b in self.bond_slots], dtype=np.float32).reshape(-1, 2)
         self._bonds: set[Bond] = set()
         self._frame: Frame | None = None
         self._handles: list = []
@@ -342,9 +347,13 @@ class BoardScene:
             if self.halos is not None:
                 self.halos.batched_positions = world
             if self.glues is not None:
-                pos = np.array([world[i] + (*_MARK_OFFSET[e], 4 * z) for i, e in self.marks], np.float32)
+                pos = world[self._mark_tile]
+                pos[:, :2] += self._mark_offset
+                pos[:, 2] = 4 * z
                 self.glues.batched_positions = pos
-            pos = np.array([world[s.tile] + (*_BOND_OFFSET[s.edge], 5 * z) for s in self.bond_slots], np.float32)
+            pos = world[self._bond_tile]
+            pos[:, :2] += self._bond_offset
+            pos[:, 2] = 5 * z
             self.bonds.batched_positions = pos
             if self.seed is not None:
                 self.seed.position = tuple(float(c) for c in world[self.seed_index])
