@@ -13,8 +13,9 @@ import sqlite3
 import threading
 import time
 from collections import OrderedDict
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Iterator
 
 from tiltcore import formats
 from tiltcore.model import Instance
@@ -106,6 +107,7 @@ class Store:
         self._local = threading.local()
         self._conns: list[sqlite3.Connection] = []
         self._lock = threading.Lock()
+        self._wlock = threading.Lock()
         self._instances: OrderedDict[int, Instance] = OrderedDict()
 
     # -- connections and schema ----------------------------------------------------
@@ -146,8 +148,28 @@ class Store:
             self._conns.clear()
         self._local = threading.local()
 
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction.
+
+        Writers of this process queue on a lock, woken the moment it frees,
+        instead of meeting in SQLite's busy handler, which sleeps in steps of
+        up to 100 ms; the busy timeout remains for writers elsewhere.
+        """
+        c = self.conn()
+        with self._wlock:
+            c.execute("BEGIN IMMEDIATE")
+            try:
+                yield c
+            except BaseException:
+                c.execute("ROLLBACK")
+                raise
+            c.execute("COMMIT")
+
     def _write(self, sql: str, args: Iterable[Any] = ()) -> sqlite3.Cursor:
-        return self.conn().execute(sql, tuple(args))
+        """One statement in a transaction of its own."""
+        with self._wlock:
+            return self.conn().execute(sql, tuple(args))
 
     def ping(self) -> bool:
         """True if the database answers a query."""
@@ -232,9 +254,7 @@ class Store:
         max_queue: int,
     ) -> dict:
         """Queue a job, or raise QueueFull when ``max_queue`` jobs already wait."""
-        c = self.conn()
-        c.execute("BEGIN IMMEDIATE")
-        try:
+        with self._tx() as c:
             queued = c.execute("SELECT COUNT(*) FROM jobs WHERE status = 'queued'").fetchone()[0]
             if queued >= max_queue:
                 raise QueueFull(queued, max_queue)
@@ -243,10 +263,6 @@ class Store:
                 " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?)",
                 (board_id, planner, timeout_s, max_nodes, _dumps(options), _dumps(start), time.time()),
             )
-            c.execute("COMMIT")
-        except BaseException:
-            c.execute("ROLLBACK")
-            raise
         return self.get_job(int(cur.lastrowid))  # type: ignore[return-value]
 
     def get_job(self, job_id: int) -> dict | None:
@@ -298,22 +314,14 @@ class Store:
 
     def claim_next(self, worker: dict | None = None) -> dict | None:
         """Move the oldest queued job to ``running`` (one more attempt) and return it."""
-        c = self.conn()
-        c.execute("BEGIN IMMEDIATE")
-        try:
+        with self._tx() as c:
             row = c.execute("SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1").fetchone()
-            if row is None:
-                c.execute("COMMIT")
-                return None
-            c.execute(
-                "UPDATE jobs SET status = 'running', attempts = attempts + 1, started = ?, worker = ? WHERE id = ?",
-                (time.time(), _dumps(worker), row[0]),
-            )
-            c.execute("COMMIT")
-        except BaseException:
-            c.execute("ROLLBACK")
-            raise
-        return self.get_job(int(row[0]))
+            if row is not None:
+                c.execute(
+                    "UPDATE jobs SET status = 'running', attempts = attempts + 1, started = ?, worker = ? WHERE id = ?",
+                    (time.time(), _dumps(worker), row[0]),
+                )
+        return self.get_job(int(row[0])) if row is not None else None
 
     def set_worker(self, job_id: int, worker: dict) -> None:
         self._write("UPDATE jobs SET worker = ? WHERE id = ?", (_dumps(worker), job_id))
@@ -322,9 +330,7 @@ class Store:
         """Keep the latest progress on the job and a snapshot in the history."""
         now = time.time()
         snap = dict(report, at=now)
-        c = self.conn()
-        with c:
-            c.execute("BEGIN")
+        with self._tx() as c:
             c.execute("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'", (_dumps(snap), job_id))
             c.execute(
                 "INSERT INTO progress (job_id, at, nodes, frontier, best_h, elapsed, phase)"
@@ -352,19 +358,19 @@ class Store:
 
     def request_cancel(self, job_id: int) -> str | None:
         """Cancel a job: ``cancelled`` (it was queued), ``requested`` (it runs), or its final status."""
-        c = self.conn()
-        cur = c.execute(
-            "UPDATE jobs SET status = 'cancelled', reason = 'cancelled before it started', finished = ?"
-            " WHERE id = ? AND status = 'queued'",
-            (time.time(), job_id),
-        )
-        if cur.rowcount:
-            return "cancelled"
-        cur = c.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'", (job_id,))
-        if cur.rowcount:
-            return "requested"
-        row = c.execute("SELECT status FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        return row[0] if row else None
+        with self._tx() as c:
+            cur = c.execute(
+                "UPDATE jobs SET status = 'cancelled', reason = 'cancelled before it started', finished = ?"
+                " WHERE id = ? AND status = 'queued'",
+                (time.time(), job_id),
+            )
+            if cur.rowcount:
+                return "cancelled"
+            cur = c.execute("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'", (job_id,))
+            if cur.rowcount:
+                return "requested"
+            row = c.execute("SELECT status FROM jobs WHERE id = ?", (job_id,)).fetchone()
+            return row[0] if row else None
 
     def requeue(self, job_id: int, count_attempt: bool = True) -> None:
         """Put a running job back in the queue (on shutdown, without using up an attempt)."""
@@ -379,9 +385,7 @@ class Store:
 
         Returns the ids put back in the queue and the ids marked failed.
         """
-        c = self.conn()
-        c.execute("BEGIN IMMEDIATE")
-        try:
+        with self._tx() as c:
             rows = c.execute("SELECT id, attempts, cancel_requested FROM jobs WHERE status = 'running'").fetchall()
             again, failed = [], []
             now = time.time()
@@ -400,8 +404,4 @@ class Store:
                         "UPDATE jobs SET status = 'queued', worker = NULL, progress = NULL, started = NULL"
                         " WHERE id = ?", (job_id,))
                     again.append(int(job_id))
-            c.execute("COMMIT")
-        except BaseException:
-            c.execute("ROLLBACK")
-            raise
         return again, failed

@@ -159,10 +159,14 @@ class LocalExecutor:
             )
             try:
                 run.start()
-            except RunnerError as e:
+            except RunnerError as e:  # the launcher is restarting: try again shortly
                 log.warning("could not start job %s: %s", job["id"], e)
                 self.store.requeue(job["id"], count_attempt=False)
                 return
+            except Exception as e:
+                log.exception("could not start job %s", job["id"])
+                self.store.finish_job(job["id"], "failed", f"could not start a worker process: {e}", None)
+                continue
             self.runs[job["id"]] = run
             self.store.set_worker(job["id"], {"kind": self.kind, "pid": run.pid})
             if job["cancel_requested"]:
@@ -188,7 +192,7 @@ class LocalExecutor:
         return {int(r[0]) for r in rows}
 
     def _record(self, job_id: int, run: PlannerRun) -> None:
-        del self.runs[job_id]
+        """Write the job's end state; the run is forgotten only once that is stored."""
         out = run.outcome
         assert out is not None
         status, reason = job_end(out, run.cancelling)
@@ -198,6 +202,7 @@ class LocalExecutor:
             "max_rss_mb": out.max_rss_mb, "cpu_s": out.cpu_s, "wall_s": out.wall_s,
         }
         self.store.finish_job(job_id, status, reason, result)
+        del self.runs[job_id]
         log.info("job %s: %s%s", job_id, status, f" ({reason})" if reason else "")
 
     def _launcher_died(self) -> None:
