@@ -9,6 +9,7 @@ the reverse order. ``uvicorn --factory app.main:create_app`` works too.
 from __future__ import annotations
 
 import importlib
+import json
 import logging
 import sys
 import threading
@@ -119,6 +120,30 @@ def _announce(s: Settings, executor: Any, links: ViewerLinks) -> None:
     print("\n".join(lines), flush=True)
 
 
+def _openapi(app: FastAPI) -> dict:
+    """The OpenAPI document, with our error shape and the generator body filled in."""
+    if app.openapi_schema:
+        return app.openapi_schema
+    from fastapi.openapi.utils import get_openapi
+
+    from .schemas import Error, GenerateRequest
+
+    spec = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    comps = spec.setdefault("components", {}).setdefault("schemas", {})
+    ref = "#/components/schemas/{model}"
+    for model in (GenerateRequest, Error):
+        schema = model.model_json_schema(ref_template=ref)
+        comps.update(schema.pop("$defs", {}))
+        comps[model.__name__] = schema
+    # Validation errors come back in the Error shape, not FastAPI's default one.
+    text = json.dumps(spec).replace('"#/components/schemas/HTTPValidationError"', '"#/components/schemas/Error"')
+    spec = json.loads(text)
+    for name in ("HTTPValidationError", "ValidationError"):
+        spec["components"]["schemas"].pop(name, None)
+    app.openapi_schema = spec
+    return spec
+
+
 def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
     """The FastAPI application for ``settings`` (default: from the environment)."""
     settings = settings or Settings.from_env()
@@ -145,6 +170,8 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     app.state.viewer_router = isinstance(router, APIRouter)
     if app.state.viewer_router:
         app.include_router(router)
+
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
 
     @app.get("/", include_in_schema=False)
     async def index() -> dict:

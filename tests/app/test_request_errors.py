@@ -7,6 +7,8 @@ tiles, 200,000-byte bodies) so the limits can be hit cheaply.
 from __future__ import annotations
 
 import copy
+import json
+import re
 from typing import Any
 
 import pytest
@@ -197,3 +199,6 @@ def test_openapi_documents_every_route(shared_client):
               "/api/jobs/{job_id}/frames", "/api/jobs/{job_id}/events", "/api/planners", "/api/health"):
         assert p in paths, p
     assert shared_client.get("/docs").status_code == 200
+    refs = set(re.findall(r"#/components/schemas/(\w+)", json.dumps(spec)))
+    assert refs <= set(spec["components"]["schemas"]), refs - set(spec["components"]["schemas"])
+    assert "GenerateRequest" in refs and "Error" in refs
