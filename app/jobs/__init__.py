@@ -3,6 +3,15 @@
 ``create_executor`` is the one place that picks an executor from the
 settings; a Dask executor (``app/jobs/dask.py``, same interface as
 :class:`app.jobs.base.Executor`) plugs in here when a scheduler is set.
+
+What such an executor has to do, as :class:`LocalExecutor` does: on
+``start`` call ``store.recover()``; claim jobs with ``store.claim_next()``
+while it has capacity; build the instance with :func:`job_instance`; run it
+where it likes (on a Dask worker, ``tiltcore.runner.run`` keeps the per-run
+process, cap and deadline); pass progress dicts to ``store.record_progress``;
+turn ``cancel(job_id)`` into a stop request that reaches the run; and end
+every job with ``store.finish_job(job_id, *job_end(outcome), result)``. On
+``stop``, put running jobs back with ``store.requeue(job_id, count_attempt=False)``.
 """
 
 from __future__ import annotations
