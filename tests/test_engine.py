@@ -1,0 +1,119 @@
+"""The engine's building blocks: canonical states, hashing, table, heap, geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tiltcore.engine import grid, kernels, store
+from tiltcore.engine.arrays import compile_instance
+from tiltcore.engine.search import Search
+from tiltcore.model import Board, GlueRules, Instance, Tile
+
+A = ("A", "A", "A", "A")
+B = ("B", None, None, None)
+
+
+def two_kind_instance() -> Instance:
+    tiles = (Tile(0, 0, A), Tile(2, 0, B), Tile(4, 0, A), Tile(0, 2, B))
+    return Instance(Board.open(5, 3), tiles, GlueRules.of([("A", "B")]), ((1, 1), (2, 1)))
+
+
+def test_interchangeable_tiles_hash_alike() -> None:
+    a = compile_instance(two_kind_instance())
+    s = Search(a, "bfs")
+    one = a.initial_state()
+    # swap the two A tiles' cells and the two B tiles' cells
+    two = one.copy()
+    two[[0, 1]] = two[[1, 0]]
+    two[[2, 3]] = two[[3, 2]]
+    for st_ in (one, two):
+        kernels.canonicalize(st_, a.group_start)
+    assert np.array_equal(one, two)
+    z = s.P.zobrist
+    assert kernels.zobrist_hash(one, a.kind, z) == kernels.zobrist_hash(two, a.kind, z)
+
+
+def test_tiles_of_different_kinds_do_not_hash_alike() -> None:
+    a = compile_instance(two_kind_instance())
+    z = Search(a, "bfs").P.zobrist
+    one = a.initial_state()
+    two = one.copy()
+    two[[1, 2]] = two[[2, 1]]  # an A tile and a B tile trade places
+    assert kernels.zobrist_hash(one, a.kind, z) != kernels.zobrist_hash(two, a.kind, z)
+
+
+def test_kinds_are_grouped_for_canonical_sorting() -> None:
+    a = compile_instance(two_kind_instance())
+    assert list(a.group_start) == [0, 2, 4]
+    assert sorted(a.order.tolist()) == [0, 1, 2, 3]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 2**62), min_size=1, max_size=300))
+def test_heap_pops_in_order(keys: list[int]) -> None:
+    heap = np.zeros(len(keys), np.int64)
+    size = 0
+    for k in keys:
+        size = store.heap_push(heap, size, np.int64(k))
+    out = []
+    while size:
+        k, size = store.heap_pop(heap, size)
+        out.append(int(k))
+    assert out == sorted(keys)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 50), st.integers(0, 50)), min_size=1, max_size=200, unique=True))
+def test_table_finds_exactly_what_was_stored(rows: list[tuple[int, int]]) -> None:
+    states = np.array(rows, dtype=np.uint16)
+    kind = np.zeros(2, np.int64)
+    zobrist = np.random.default_rng(1).integers(-(2**63), 2**63 - 1, size=(1, 64), dtype=np.int64)
+    table = np.zeros(1024, np.int64)
+    for node, row in enumerate(states):
+        h = kernels.zobrist_hash(row, kind, zobrist)
+        slot, found = store.table_find(table, states, row, h)
+        assert found == -1 or np.array_equal(states[found], row)
+        if found == -1:
+            table[slot] = store.slot_value(h, node)
+    for node, row in enumerate(states):
+        _, found = store.table_find(table, states, row, kernels.zobrist_hash(row, kind, zobrist))
+        assert found >= 0 and np.array_equal(states[found], row)
+    bigger = np.zeros(4096, np.int64)
+    store.table_rebuild(bigger, states, len(states), kind, zobrist)
+    for row in states:
+        _, found = store.table_find(bigger, states, row, kernels.zobrist_hash(row, kind, zobrist))
+        assert found >= 0
+
+
+def test_translation_distance_counts_slides_around_walls() -> None:
+    blocked = np.zeros((3, 5), bool)
+    blocked[1, 1:4] = True
+    board = Board(5, 3, blocked)
+    inst = Instance(board, (Tile(0, 0),), GlueRules(), ((4, 2),))
+    a = compile_instance(inst)
+    rel = np.zeros(1, np.int64)
+    dist = grid.translation_distance(rel, 1, a.cell(4, 2), a.blocked, a.offs)
+    assert dist[a.cell(0, 0)] == 6 and dist[a.cell(2, 1)] == -1
+    path = grid.slide_path(dist, a.cell(0, 0), a.offs)
+    assert len(path) == 6
+
+
+def test_bfs_distance_ignores_blocked_cells() -> None:
+    blocked = np.zeros((1, 5), bool)
+    blocked[0, 2] = True
+    inst = Instance(Board(5, 1, blocked), (Tile(0, 0),), GlueRules(), ((0, 0),))
+    a = compile_instance(inst)
+    d = grid.bfs_distance(a.blocked, np.array([a.cell(0, 0)]), a.offs)
+    assert d[a.cell(1, 0)] == 1 and d[a.cell(3, 0)] == -1
+
+
+def test_stored_node_costs_are_compact(shared_dir) -> None:
+    from tiltcore import formats
+    from tiltcore.planners.base import Limits
+
+    inst = formats.load(shared_dir / "instances" / "p1" / "maze_6_40_3_2_fixed_1.json")
+    s = Search(compile_instance(inst), "bfs")
+    s.run(Limits(timeout=30, max_nodes=200_000))
+    assert s.bytes_per_node() < 100
