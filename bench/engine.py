@@ -1,0 +1,152 @@
+"""Search engine benchmark: node rate, bytes per node, and bfs/gd/ggd on p1.
+
+Prints its figures and records them in bench/results/engine.json and
+engine.md. Not a test: the numbers depend on the machine and its load.
+
+    .venv/bin/python bench/engine.py [--timeout 10] [--rate-seconds 3] [--limit N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from tiltcore import formats, planners
+from tiltcore.engine.arrays import compile_instance
+from tiltcore.engine.search import Search
+from tiltcore.planners.base import Limits
+
+HERE = Path(__file__).resolve().parent
+P1 = HERE.parent.parent / "shared" / "instances" / "p1"
+#: The paper's code, measured on this kind of machine on p1-like instances (issue figures).
+PAPER = {"bfs_nodes_per_s": [3500, 7000], "ggd_solved_share_10s": 0.45}
+
+
+def instance_files(folder: Path, limit: int | None) -> list[Path]:
+    files = sorted(p for p in folder.glob("*.json") if p.name != "manifest.json")
+    return files[:limit] if limit else files
+
+
+def rate(path: Path, mode: str, seconds: float) -> dict:
+    """Stored nodes per second and bytes per stored node of one search."""
+    inst = formats.load(path)
+    search = Search(compile_instance(inst), mode)
+    t0 = time.perf_counter()
+    out = search.run(Limits(timeout=seconds, max_nodes=20_000_000))
+    dt = time.perf_counter() - t0
+    return {
+        "instance": path.name, "mode": mode, "status": out.status, "nodes": out.nodes, "seconds": round(dt, 3),
+        "nodes_per_s": round(out.nodes / dt) if dt > 0 else None,
+        "bytes_per_node": round(search.bytes_per_node(), 1), "tiles": len(inst.tiles),
+    }
+
+
+def median(xs: list[float]) -> float | None:
+    return round(statistics.median(xs), 3) if xs else None
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--timeout", type=float, default=10.0)
+    ap.add_argument("--rate-seconds", type=float, default=3.0)
+    ap.add_argument("--limit", type=int, help="only the first N instances")
+    ap.add_argument("--out", default=str(HERE / "results" / "engine"))
+    args = ap.parse_args()
+    files = instance_files(P1, args.limit)
+    planners.solve(formats.load(files[0]), "ggd", timeout=5)  # load the compiled kernels first
+
+    rates = []
+    for mode in ("bfs", "greedy"):
+        for f in files:
+            r = rate(f, mode, args.rate_seconds)
+            rates.append(r)
+            print(f"rate {mode:6} {f.name:34} {r['nodes']:>9} nodes {r['nodes_per_s'] or 0:>9} /s {r['bytes_per_node']:6} B/node", flush=True)
+
+    def rate_summary(mode: str) -> dict:
+        rows = [r for r in rates if r["mode"] == mode and r["nodes"] >= 100_000]
+        return {
+            "runs_counted": len(rows),
+            "median_nodes_per_s": median([r["nodes_per_s"] for r in rows]),
+            "min_nodes_per_s": min((r["nodes_per_s"] for r in rows), default=None),
+            "median_bytes_per_node": median([r["bytes_per_node"] for r in rows]),
+            "max_bytes_per_node": max((r["bytes_per_node"] for r in rows), default=None),
+        }
+
+    runs = []
+    for name in ("bfs", "gd", "ggd"):
+        for f in files:
+            inst = formats.load(f)
+            r = planners.solve(inst, name, timeout=args.timeout)
+            runs.append({"instance": f.name, "planner": name, "status": r.status, "length": r.length,
+                         "seconds": round(r.seconds, 3), "nodes": r.nodes, "peak_mb": round(r.peak_mb, 1),
+                         "verified": r.verified})
+            print(f"solve {name:4} {f.name:34} {r.status:10} {r.length:5} moves {r.seconds:6.2f} s", flush=True)
+
+    def solve_summary(name: str) -> dict:
+        rows = [r for r in runs if r["planner"] == name]
+        ok = [r for r in rows if r["status"] == "solved"]
+        return {
+            "instances": len(rows), "solved": len(ok), "solved_share": round(len(ok) / len(rows), 3),
+            "infeasible": sum(r["status"] == "infeasible" for r in rows),
+            "median_seconds": median([r["seconds"] for r in ok]), "median_length": median([r["length"] for r in ok]),
+            "all_verified": all(r["verified"] for r in ok),
+        }
+
+    by = {(r["instance"], r["planner"]): r for r in runs}
+    both = [f.name for f in files if by[(f.name, "gd")]["status"] == by[(f.name, "bfs")]["status"] == "solved"]
+    mismatch = [n for n in both if by[(n, "gd")]["length"] != by[(n, "bfs")]["length"]]
+    result = {
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_avg": os.getloadavg()},
+        "timeout_s": args.timeout, "rate_seconds": args.rate_seconds, "instances": len(files),
+        "rate": {"bfs": rate_summary("bfs"), "ggd": rate_summary("greedy")},
+        "solve": {n: solve_summary(n) for n in ("bfs", "gd", "ggd")},
+        "gd_equals_bfs_length": {"both_solved": len(both), "mismatches": mismatch},
+        "paper": PAPER, "rate_runs": rates, "solve_runs": runs,
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
+    out.with_suffix(".md").write_text(markdown(result))
+    print(markdown(result))
+    return 0
+
+
+def markdown(r: dict) -> str:
+    rb, rg = r["rate"]["bfs"], r["rate"]["ggd"]
+    lines = [
+        "# Search engine benchmark (p1)",
+        "",
+        f"{r['instances']} instances of ../shared/instances/p1, one core, Python {r['machine']['python']}, "
+        f"load average at the end {r['machine']['load_avg'][0]:.2f} on {r['machine']['cpus']} cores.",
+        "",
+        "| measure | bfs | ggd | paper's code |",
+        "|---|---|---|---|",
+        f"| stored nodes/s (median) | {rb['median_nodes_per_s']} | {rg['median_nodes_per_s']} | 3,500-7,000 |",
+        f"| stored nodes/s (lowest) | {rb['min_nodes_per_s']} | {rg['min_nodes_per_s']} | |",
+        f"| bytes per stored node (median / max) | {rb['median_bytes_per_node']} / {rb['max_bytes_per_node']} | "
+        f"{rg['median_bytes_per_node']} / {rg['max_bytes_per_node']} | |",
+        "",
+        f"Rates over runs of {r['rate_seconds']} s that stored at least 100,000 nodes "
+        f"(bfs {rb['runs_counted']}, ggd {rg['runs_counted']} runs); bytes include the transposition table and "
+        "spare capacity of the growable arrays.",
+        "",
+        f"| planner ({r['timeout_s']:g} s each) | solved | infeasible | median s | median length |",
+        "|---|---|---|---|---|",
+    ]
+    for n, s in r["solve"].items():
+        lines.append(f"| {n} | {s['solved']}/{s['instances']} ({100 * s['solved_share']:.0f} %) | {s['infeasible']} | "
+                     f"{s['median_seconds']} | {s['median_length']} |")
+    g = r["gd_equals_bfs_length"]
+    lines += ["", f"gd and bfs both solved {g['both_solved']} instances; plans of different length: "
+              f"{len(g['mismatches'])}. The paper's ggd solves about 45 % of p1-like instances in 10 s here.", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
