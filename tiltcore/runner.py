@@ -598,6 +598,8 @@ def launcher_main(argv: list[str]) -> None:
     if os.getppid() != owner:
         os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when we stop
+    if nice:
+        os.nice(nice)  # forking and every run it forks yield to the owner
     import importlib
 
     from . import planners  # imported once, inherited by every run
@@ -626,7 +628,7 @@ def launcher_main(argv: list[str]) -> None:
                 pid = os.fork()
                 if pid == 0:
                     sock.close()
-                    _child_main(fds[0], me, nice)
+                    _child_main(fds[0], me)
                 for f in fds:
                     os.close(f)
                 children[pid] = token
@@ -657,7 +659,7 @@ def launcher_main(argv: list[str]) -> None:
     os._exit(0)
 
 
-def _child_main(fd: int, launcher: int, nice: int) -> None:
+def _child_main(fd: int, launcher: int) -> None:
     """Body of one forked run: apply the limits, solve, report; never returns."""
     code = 0
     conn: Connection | None = None
@@ -668,8 +670,6 @@ def _child_main(fd: int, launcher: int, nice: int) -> None:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         conn = Connection(fd)
         job = conn.recv()
-        if nice:
-            os.nice(nice)
         if job.get("cap_mb"):
             cap = int((_vm_mb() + job["cap_mb"]) * 2**20)
             resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
