@@ -274,19 +274,28 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--to", choices=["native", "reference"], required=True)
     c.set_defaults(fn=cmd_convert)
 
-    b = sub.add_parser("bench", help="run planners over instance sets; one JSONL row per run (resumes)")
-    b.add_argument("instances", nargs="+", help="instance files or folders")
-    b.add_argument("--planner", nargs="+", default=[DEFAULT_PLANNER])
-    b.add_argument("--timeout", type=float, default=10.0)
-    b.add_argument("--workers", type=int, help="local worker processes (default: cores - 1, at least 1)")
-    b.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster")
-    b.add_argument("--max-mb", type=float, help="memory cap per run")
+    b = sub.add_parser("bench", help="run planners over instance sets; one JSONL row per run (resumes)",
+                       description="Run every planner on every instance, each run in its own capped process, and"
+                       " append one JSONL row per run to --out. Stop it at any time (Ctrl-C, kill) and run the same"
+                       " command again: rows already in the file are kept and not redone.")
+    b.add_argument("instances", nargs="+", help="instance files or folders (searched for *.json)")
+    b.add_argument("--planner", nargs="+", default=[DEFAULT_PLANNER], help=f"planners to run (default {DEFAULT_PLANNER})")
+    b.add_argument("--timeout", type=float, default=10.0, help="seconds per run (default 10)")
+    b.add_argument("--workers", type=int,
+                   help="local worker processes, or LocalCluster workers with --dask local (default: cores - 1, at least 1)")
+    b.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS, or 'local' for a LocalCluster")
+    b.add_argument("--max-mb", type=float, help="memory cap per run in MB (default: 3/4 of RAM shared by the workers)")
+    b.add_argument("--grace", type=float, default=3.0, help="seconds past the timeout before a run is killed (default 3)")
+    b.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     b.add_argument("--out", required=True, help="JSONL file; rows already there are skipped")
     b.set_defaults(fn=cmd_bench)
 
-    rp = sub.add_parser("report", help="tables and PNG plots from bench results")
+    rp = sub.add_parser("report", help="Markdown summary and PNG plots from bench results",
+                        description="Write summary.md, summary.json and PNG plots of tilt bench rows, with the"
+                        " paper's reported figures beside ours where it gives them.")
     rp.add_argument("results", nargs="+", help="JSONL files written by tilt bench")
     rp.add_argument("-o", "--output", required=True, help="output directory")
+    rp.add_argument("--title", help="heading of the summary (default: the result files' names)")
     rp.set_defaults(fn=cmd_report)
 
     sv = sub.add_parser("serve", help="start the API and the viewer (settings from TILT_* variables)")
