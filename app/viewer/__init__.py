@@ -1,7 +1,7 @@
 """The viewer: a viser scene next to the API that shows boards and plays plans.
 
 :class:`Viewer` runs one viser server (its own thread and port). The service
-serves the viewer page through :attr:`Viewer.router` at
+serves the viewer page through :data:`router` (also ``Viewer.router``) at
 ``/viewer/board/{id}`` and ``/viewer/job/{id}``, so a link opens that board or
 that job's plan directly; every browser tab becomes its own
 :class:`~app.viewer.session.Session`. The viewer reads boards and jobs only
@@ -23,9 +23,21 @@ from .api import ServiceClient, ServiceError, base_url
 from .page import PAGE_KEY, make_router, parse_page
 from .session import Session
 
-__all__ = ["Viewer", "Session", "ServiceError"]
+__all__ = ["Viewer", "Session", "ServiceError", "router"]
 
 log = logging.getLogger("tilt.viewer")
+
+#: Viewers started in this process and not stopped yet, latest last.
+_running: list["Viewer"] = []
+
+
+def _running_port() -> int | None:
+    return next((v.port for v in reversed(_running) if v.port is not None), None)
+
+
+#: The viewer pages, for the service to include once; they follow whichever
+#: viewer runs, so an app whose lifespan starts again keeps working.
+router = make_router(_running_port)
 
 
 class Viewer:
@@ -40,7 +52,7 @@ class Viewer:
         self.server: viser.ViserServer | None = None
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()
-        self.router = make_router(self)
+        self.router = router
 
     # -- links ---------------------------------------------------------------------
     def board_url(self, board_id: object) -> str:
@@ -71,10 +83,13 @@ class Viewer:
         self.server.scene.configure_default_lights(enabled=False, cast_shadow=False)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
+        _running.append(self)
         log.info("viewer at %s (scene server on %s:%s)", self.url, self.host, self.port)
 
     def stop(self) -> None:
         """Stop every session and the viser server; frees the port."""
+        if self in _running:
+            _running.remove(self)
         with self._lock:
             sessions = list(self.sessions.values())
             self.sessions.clear()

@@ -17,14 +17,11 @@ import html
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Callable
 
 import viser
 from fastapi import APIRouter
 from fastapi.responses import HTMLResponse
-
-if TYPE_CHECKING:
-    from . import Viewer
 
 PAGE_KEY = "tilt.page"
 
@@ -75,12 +72,15 @@ def parse_page(path: str | None) -> tuple[str, str] | None:
     return (m.group(1), m.group(2)) if m else None
 
 
-def make_router(viewer: "Viewer") -> APIRouter:
-    """Routes that serve the viewer page; the path carries the board or job id."""
+def make_router(viewer_port: Callable[[], int | None]) -> APIRouter:
+    """Routes that serve the viewer page; the path carries the board or job id.
+
+    ``viewer_port`` says where the running scene server listens (None: none runs).
+    """
     router = APIRouter(tags=["viewer"])
 
     def page(title: str) -> HTMLResponse:
-        port = viewer.port
+        port = viewer_port()
         if port is None:
             return HTMLResponse("<p>The viewer is not running.</p>", status_code=503)
         return HTMLResponse(page_html(port, title), headers={"Cache-Control": "no-store"})

@@ -13,6 +13,7 @@ import html
 import logging
 import threading
 import time
+import warnings
 from collections import deque
 from typing import TYPE_CHECKING, Any
 
@@ -30,6 +31,10 @@ if TYPE_CHECKING:
     from . import Viewer
 
 log = logging.getLogger("tilt.viewer")
+
+# A tab can close while its worker draws the next frame; viser then warns that the
+# update will never be delivered, which is exactly what should happen.
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning)
 
 FPS = 30.0
 HAND_STEP_S = 0.2  # one step by hand

@@ -22,7 +22,11 @@ from app.viewer.scene import FLOOR, HALO, WALL
 
 from viewer_support import close_notices, domino_doc, wait_for
 
-pytestmark = pytest.mark.browser
+pytestmark = [
+    pytest.mark.browser,
+    # A closed tab's last frame of motion is dropped by viser with a warning; that is expected.
+    pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
+]
 
 
 def screenshot(page: Any) -> np.ndarray:
