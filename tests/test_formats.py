@@ -284,9 +284,8 @@ def test_reference_output_keeps_name_and_meta_as_extra_keys() -> None:
 
 def test_documented_examples_load() -> None:
     """The two complete examples in docs/formats.md are valid files of their formats."""
-    from conftest import REPO
-
-    text = (REPO / "docs" / "formats.md").read_text()
+    repo = Path(__file__).resolve().parents[1]  # several conftest modules share that name
+    text = (repo / "docs" / "formats.md").read_text()
     blocks = text.split("```json\n")[1:3]
     docs = [json.loads(b.split("```", 1)[0]) for b in blocks]
     native, ref = (formats.from_data(d) for d in docs)
