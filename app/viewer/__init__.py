@@ -73,6 +73,10 @@ class Viewer:
         """Start the viser server (viser moves to the next port if this one is taken)."""
         if self.server is not None:
             return
+        # viser's websocket library logs every connection at INFO; the service's log is not the place.
+        ws_log = logging.getLogger("websockets")
+        if ws_log.level == logging.NOTSET:
+            ws_log.setLevel(logging.WARNING)
         # viser prints its own address; people should open the pages under /viewer instead.
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)

@@ -514,7 +514,7 @@ class Session:
         if status == "solved" and result.get("length") is not None:
             bits.append(f"{result['length']} steps")
         reason = job.get("reason") or result.get("reason")
-        if reason and status != "solved":
+        if reason and status != "solved" and str(reason) != status:
             bits.append(html.escape(str(reason)))
         self.job_html.content = "<div style='font-size:0.85em'>" + " · ".join(b for b in bits if b) + "</div>"
         running = status not in TERMINAL
