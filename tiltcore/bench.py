@@ -304,7 +304,15 @@ def plan_runs(entries: Sequence[Entry], planner_names: Sequence[str], timeout: f
     return runs, notes
 
 
-def make_row(run: Run, outcome: dict, worker: str | None = None) -> dict:
+def load_average() -> float | None:
+    """This machine's load average over the last minute (runtimes mean little without it)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:  # pragma: no cover
+        return None
+
+
+def make_row(run: Run, outcome: dict, worker: str | None = None, load: float | None = None) -> dict:
     """The JSONL row of a finished run: the instance's fields, the result, the process."""
     result = outcome.get("result") or {}
     row = dict(run.base)
@@ -319,6 +327,7 @@ def make_row(run: Run, outcome: dict, worker: str | None = None) -> dict:
         if outcome.get(k) is not None:
             row[k] = outcome[k]
     row["worker"] = worker or socket.gethostname()
+    row["load"] = load if load is not None else load_average()
     row["finished_at"] = round(time.time(), 3)
     return runner.finite(row)
 
@@ -439,7 +448,8 @@ class _NoBar:
 # -- executing runs ------------------------------------------------------------------------------
 
 
-Finished = tuple[Run, dict, str | None]
+#: A run that ended: the run, its outcome (Outcome.to_dict()), where it ran and that machine's load then.
+Finished = tuple[Run, dict, str | None, float | None]
 
 
 def run_local(runs: Sequence[Run], workers: int, max_mb: float | None, grace: float, stop: StopFlag) -> Iterator[Finished]:
@@ -451,7 +461,7 @@ def run_local(runs: Sequence[Run], workers: int, max_mb: float | None, grace: fl
         tasks = (runner.Task(i, r.entry.instance, r.planner, r.timeout) for i, r in enumerate(runs))
         host = socket.gethostname()
         for i, outcome in runner.run_all(tasks, workers, max_mb=max_mb, grace=grace, launcher=launcher, stop=stop):
-            yield runs[i], outcome.to_dict(), host
+            yield runs[i], outcome.to_dict(), host, load_average()
     finally:
         launcher.stop()
 
@@ -506,7 +516,7 @@ def run_dask(runs: Sequence[Run], client: Any, max_mb: float | None, grace: floa
                 i = pending.pop(fut)
                 if fut.status == "finished":
                     out = fut.result()
-                    yield runs[i], out["outcome"], out.get("worker")
+                    yield runs[i], out["outcome"], out.get("worker"), out.get("load")
                 elif fut.status == "error" and not stopping:
                     exc = fut.exception()
                     print(f"tilt bench: {runs[i].entry.path} with {runs[i].planner}: not run ({type(exc).__name__}: {exc});"
@@ -620,7 +630,7 @@ def run_remote(
                             max_mb=max_mb, grace=grace)
     if stop():
         outcome = runner.Outcome("cancelled", runner._failed("cancelled", status="cancelled"), "cancelled")
-        return {"outcome": outcome.to_dict(), "worker": worker.address, "pid": None}
+        return {"outcome": outcome.to_dict(), "worker": worker.address, "pid": None, "load": load_average()}
     run.start()
     publish: Callable[[dict], None] | None = None
     if topic:
@@ -634,7 +644,7 @@ def run_remote(
             publish({"event": "progress", "progress": report})
 
     outcome = run.wait(on_progress, stop)
-    return {"outcome": outcome.to_dict(), "worker": worker.address, "pid": run.pid}
+    return {"outcome": outcome.to_dict(), "worker": worker.address, "pid": run.pid, "load": load_average()}
 
 
 def dask_client(address: str, workers: int) -> tuple[Any, Any]:
@@ -722,12 +732,12 @@ def sweep(
                 finished = run_dask(todo, client, cap, grace, stop)
             else:
                 finished = run_local(todo, workers, cap, grace, stop)
-            for run, outcome, worker in finished:
+            for run, outcome, worker, load in finished:
                 if interrupted(outcome, stop()):
                     if outcome.get("exitcode") == -signal.SIGINT:
                         stop.set(signal.SIGINT)
                     continue
-                row = make_row(run, outcome, worker)
+                row = make_row(run, outcome, worker, load)
                 results.append(row)
                 report.written += 1
                 tally.add(row)
