@@ -1,0 +1,124 @@
+"""The service's jobs on a Dask cluster (TILT_DASK_SCHEDULER): solve, progress, cancel, stop, no scheduler.
+
+One LocalCluster of two worker processes on loopback serves the module; each
+test starts the service against it with a database of its own.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.jobs import create_executor
+from app.jobs import dask as dask_jobs
+from app.main import create_app
+from app.store import Store
+from service_support import (
+    create_board, free_port, make_settings, process_gone, submit, tiny_doc, wait_job, wait_progress,
+)
+from tiltcore import formats
+from tiltcore.sim import verify
+
+distributed = pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[str]:
+    """The address of a LocalCluster with two single-threaded worker processes."""
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None, memory_limit=0) as c:
+        yield c.scheduler_address
+
+
+def dask_client(tmp_path: Path, address: str) -> TestClient:
+    return TestClient(create_app(make_settings(tmp_path / "tilt.db", dask_scheduler=address)))
+
+
+def wait_ready(client: TestClient, timeout: float = 60.0) -> dict:
+    end = time.monotonic() + timeout
+    while True:
+        ex = client.get("/api/health").json()["executor"]
+        if ex["ready"] or time.monotonic() > end:
+            return ex
+        time.sleep(0.1)
+
+
+def test_the_scheduler_setting_picks_the_dask_executor(tmp_path, cluster):
+    settings = make_settings(tmp_path / "t.db", dask_scheduler=cluster)
+    store = Store(settings.db).open()
+    try:
+        assert isinstance(create_executor(settings, store), dask_jobs.DaskExecutor)
+    finally:
+        store.close()
+
+
+def test_a_job_runs_on_the_cluster_and_its_plan_checks_out(tmp_path, cluster):
+    with dask_client(tmp_path, cluster) as c:
+        ex = wait_ready(c)
+        assert ex["kind"] == "dask" and ex["ready"] and ex["workers"] == 2 and ex["dask_workers"] == 2
+        assert c.get("/api/health").status_code == 200
+        bid = create_board(c, tiny_doc())
+        job = wait_job(c, submit(c, bid, planner="ggd", timeout_s=20)["id"])
+        assert job["status"] == "solved", job
+        sol = c.get(f"/api/jobs/{job['id']}/solution").json()
+        assert sol["verified"] is True and verify(formats.from_data(tiny_doc()), sol["moves"])
+
+
+def test_progress_reaches_the_store_and_cancel_reaches_the_worker(tmp_path, cluster, long_doc):
+    with dask_client(tmp_path, cluster) as c:
+        bid = create_board(c, long_doc)
+        job = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
+        assert job["progress"]["nodes"] > 0 and job["progress"]["elapsed"] is not None
+        r = c.post(f"/api/jobs/{job['id']}/cancel")
+        assert r.status_code in (200, 202), r.text
+        done = wait_job(c, job["id"])
+        assert done["status"] == "cancelled", done
+        assert process_gone(job["worker_pid"])  # the planner's process on the worker is gone
+        history = c.get(f"/api/jobs/{job['id']}/progress").json()
+        assert history, "no progress snapshots were kept"
+
+
+def test_a_planner_deaf_to_its_stop_flag_is_killed_on_the_worker(tmp_path, cluster):
+    with dask_client(tmp_path, cluster) as c:
+        bid = create_board(c, tiny_doc())
+        job = wait_progress(c, submit(c, bid, planner="test-sleep", timeout_s=120)["id"])
+        c.post(f"/api/jobs/{job['id']}/cancel")
+        assert wait_job(c, job["id"])["status"] == "cancelled"
+        assert process_gone(job["worker_pid"])
+
+
+def test_stopping_the_service_puts_running_jobs_back_in_the_queue(tmp_path, cluster, long_doc):
+    db = tmp_path / "tilt.db"
+    with TestClient(create_app(make_settings(db, dask_scheduler=cluster))) as c:
+        bid = create_board(c, long_doc)
+        job = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
+    assert process_gone(job["worker_pid"])  # the cluster does not keep running it
+    store = Store(db).open()
+    try:
+        row = store.get_job(job["id"])
+        assert row["status"] == "queued" and row["attempts"] == 0, row
+    finally:
+        store.close()
+    with TestClient(create_app(make_settings(db, dask_scheduler=cluster))) as c:  # and it runs again
+        again = wait_progress(c, job["id"])
+        assert again["attempts"] == 1
+        c.post(f"/api/jobs/{job['id']}/cancel")
+        assert wait_job(c, job["id"])["status"] == "cancelled"
+
+
+def test_an_unreachable_scheduler_leaves_jobs_queued_and_health_degraded(tmp_path, monkeypatch):
+    monkeypatch.setattr(dask_jobs, "CONNECT_TIMEOUT", 1.0)
+    with dask_client(tmp_path, f"tcp://127.0.0.1:{free_port()}") as c:
+        bid = create_board(c, tiny_doc())
+        job = submit(c, bid, planner="ggd", timeout_s=10)
+        end = time.monotonic() + 60
+        while c.get("/api/health").status_code != 503 and time.monotonic() < end:
+            time.sleep(0.1)
+        h = c.get("/api/health")
+        assert h.status_code == 503 and h.json()["status"] == "degraded"
+        assert "scheduler" in h.json()["executor"]["last_error"]
+        assert c.get(f"/api/jobs/{job['id']}").json()["status"] == "queued"
