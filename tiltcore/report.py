@@ -194,7 +194,14 @@ def summarise(rows: Sequence[dict]) -> dict:
             part = [r for r in rs if bool(r.get("fixed")) == fixed]
             seed[s][key] = {**share(part), "seconds": quartiles([float(r.get("seconds") or 0) for r in solved(part)])}
     instances = {(r.get("name"), r.get("digest")) for r in rows}
+    ends = [float(r["finished_at"]) for r in rows if r.get("finished_at")]
     return {
+        "conditions": {
+            "load": quartiles([float(r["load"]) for r in rows if r.get("load") is not None]),
+            "workers": len({r.get("worker") for r in rows if r.get("worker")}),
+            "run_seconds": sum(float(r.get("wall_s") or r.get("seconds") or 0) for r in rows),
+            "span_seconds": (max(ends) - min(ends)) if len(ends) > 1 else None,
+        },
         "rows": len(rows),
         "instances": len(instances),
         "series": names,
@@ -262,6 +269,13 @@ def markdown(summary: dict, title: str, sources: Sequence[str]) -> str:
     lines.append(f"{s['rows']} runs on {s['instances']} instances from {', '.join(f'`{p}`' for p in sources)};"
                  f" timeout {', '.join(f'{t:g} s' for t in s['timeouts'])} per run"
                  + (f"; instance set {', '.join(s['sets'])}" if s["sets"] else "") + ".")
+    c = s.get("conditions") or {}
+    load = c.get("load") or {}
+    if load.get("n"):
+        lines += ["", f"Conditions: load average (1 min) when runs ended median {load['median']:.1f}, max {load['max']:.1f};"
+                  f" {c['workers']} worker(s); {c['run_seconds'] / 60:.1f} min of runs"
+                  + (f" over {c['span_seconds'] / 60:.1f} min" if c.get("span_seconds") else "")
+                  + ". Runtimes depend on the machine and on what else it was doing."]
     lines += ["", "## Solved per planner", ""]
     lines += ["Share of runs solved. *Reference, p1-like, 10 s*: the 2023 reference implementation with 10 s per"
               " instance on this machine, on instances drawn like `p1` (../shared/instances/README.md). *Paper,"
