@@ -53,6 +53,59 @@ def small_board(rng: random.Random) -> dict:
     }
 
 
+class Conn:
+    """A minimal HTTP/1.1 keep-alive client over asyncio streams.
+
+    The load generator shares the machine with the service, so it should cost
+    as little CPU as possible: a full HTTP library spends more per request
+    than the service does. Bodies are JSON with a Content-Length.
+    """
+
+    def __init__(self, host: str, port: int):
+        self.host, self.port = host, port
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def request(self, method: str, path: str, body: object = None) -> tuple[int, bytes]:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        data = b"" if body is None else json.dumps(body).encode()
+        head = f"{method} {path} HTTP/1.1\r\nHost: {self.host}\r\nContent-Length: {len(data)}\r\n"
+        if body is not None:
+            head += "Content-Type: application/json\r\n"
+        self.writer.write(head.encode() + b"\r\n" + data)
+        assert self.reader is not None
+        status_line = await self.reader.readline()
+        if not status_line:
+            await self.close()
+            raise ConnectionError("connection closed by the service")
+        status = int(status_line.split()[1])
+        length, close = 0, False
+        while True:
+            line = await self.reader.readline()
+            if line in (b"\r\n", b""):
+                break
+            name, _, value = line.decode("latin-1").partition(":")
+            name = name.strip().lower()
+            if name == "content-length":
+                length = int(value)
+            elif name == "connection" and value.strip().lower() == "close":
+                close = True
+        payload = await self.reader.readexactly(length) if length else b""
+        if close:
+            await self.close()
+        return status, payload
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            try:
+                await self.writer.wait_closed()
+            except OSError:
+                pass
+        self.reader = self.writer = None
+
+
 class Stats:
     """Latencies and failures per route."""
 
@@ -60,18 +113,19 @@ class Stats:
         self.lat: dict[str, list[float]] = defaultdict(list)
         self.errors: dict[str, list[str]] = defaultdict(list)
 
-    async def call(self, client: httpx.AsyncClient, route: str, method: str, url: str, ok: tuple[int, ...], **kw) -> httpx.Response | None:
+    async def call(self, conn: Conn, route: str, method: str, path: str, ok: tuple[int, ...], body: object = None) -> dict | None:
         t0 = time.perf_counter()
         try:
-            r = await client.request(method, url, **kw)
-        except httpx.HTTPError as e:
+            status, payload = await conn.request(method, path, body)
+        except (OSError, ValueError, asyncio.IncompleteReadError) as e:
             self.errors[route].append(f"{type(e).__name__}: {e}")
+            await conn.close()
             return None
         self.lat[route].append(time.perf_counter() - t0)
-        if r.status_code not in ok:
-            self.errors[route].append(f"{r.status_code}: {r.text[:200]}")
+        if status not in ok:
+            self.errors[route].append(f"{status}: {payload[:200]!r}")
             return None
-        return r
+        return json.loads(payload) if payload else {}
 
 
 def pct(values: list[float], q: float) -> float:
@@ -84,36 +138,38 @@ def pct(values: list[float], q: float) -> float:
 
 async def client_loop(n: int, url: str, stats: Stats, deadline: float, jobs: list[int]) -> None:
     rng = random.Random(n)
-    async with httpx.AsyncClient(base_url=url, timeout=30) as c:
-        i = 0
-        while time.monotonic() < deadline:
-            i += 1
-            r = await stats.call(c, "POST /api/boards", "POST", "/api/boards", (201,), json=small_board(rng))
-            if r is None:
-                await asyncio.sleep(0.2)
-                continue
-            bid = r.json()["id"]
-            r = await stats.call(c, "POST /api/jobs", "POST", "/api/jobs", (202,),
-                                 json={"board_id": bid, "planner": "bfs", "timeout_s": 10})
-            if r is None:
-                await asyncio.sleep(0.2)
-                continue
-            jid = r.json()["id"]
-            jobs.append(jid)
-            status = "queued"
-            while status not in FINAL and time.monotonic() < deadline + 30:
-                await asyncio.sleep(POLL)
-                r = await stats.call(c, "GET /api/jobs/{id}", "GET", f"/api/jobs/{jid}", (200,))
-                if r is not None:
-                    status = r.json()["status"]
-            if status == "solved":
-                await stats.call(c, "GET /api/jobs/{id}/solution", "GET", f"/api/jobs/{jid}/solution", (200,))
-            if i % 3 == 0:
-                await stats.call(c, "GET /api/boards/{id}", "GET", f"/api/boards/{bid}", (200,))
-            if i % 5 == 0:
-                await stats.call(c, "GET /api/boards", "GET", "/api/boards", (200,), params={"limit": 20})
-            if i % 10 == 0:
-                await stats.call(c, "GET /api/health", "GET", "/api/health", (200,))
+    host, port = url.split("//", 1)[1].rsplit(":", 1)
+    c = Conn(host, int(port))
+    i = 0
+    while time.monotonic() < deadline:
+        i += 1
+        board = await stats.call(c, "POST /api/boards", "POST", "/api/boards", (201,), small_board(rng))
+        if board is None:
+            await asyncio.sleep(0.2)
+            continue
+        bid = board["id"]
+        job = await stats.call(c, "POST /api/jobs", "POST", "/api/jobs", (202,),
+                               {"board_id": bid, "planner": "bfs", "timeout_s": 10})
+        if job is None:
+            await asyncio.sleep(0.2)
+            continue
+        jid = job["id"]
+        jobs.append(jid)
+        status = job["status"]
+        while status not in FINAL and time.monotonic() < deadline + 30:
+            await asyncio.sleep(POLL)
+            got = await stats.call(c, "GET /api/jobs/{id}", "GET", f"/api/jobs/{jid}", (200,))
+            if got is not None:
+                status = got["status"]
+        if status == "solved":
+            await stats.call(c, "GET /api/jobs/{id}/solution", "GET", f"/api/jobs/{jid}/solution", (200,))
+        if i % 3 == 0:
+            await stats.call(c, "GET /api/boards/{id}", "GET", f"/api/boards/{bid}", (200,))
+        if i % 5 == 0:
+            await stats.call(c, "GET /api/boards", "GET", "/api/boards?limit=20", (200,))
+        if i % 10 == 0:
+            await stats.call(c, "GET /api/health", "GET", "/api/health", (200,))
+    await c.close()
 
 
 async def run_load(url: str, clients: int, seconds: float) -> dict:
@@ -133,9 +189,13 @@ async def run_load(url: str, clients: int, seconds: float) -> dict:
                     break
                 await asyncio.sleep(0.1)
         t0 = time.monotonic()
+        cpu0 = time.process_time()
+        load0 = os.getloadavg()[0]
         deadline = t0 + seconds
         await asyncio.gather(*(client_loop(n, url, stats, deadline, jobs) for n in range(clients)))
         elapsed = time.monotonic() - t0
+        client_cpu = time.process_time() - cpu0
+        load1 = os.getloadavg()[0]
         long_states = [(await c.get(f"/api/jobs/{j}")).json() for j in long_ids]
         long_ok = all(j["status"] == "running" and (j["progress"] or {}).get("nodes", 0) > 0 for j in long_states)
         for j in long_ids:
@@ -173,6 +233,8 @@ async def run_load(url: str, clients: int, seconds: float) -> dict:
         "routes": routes,
         "jobs": {"submitted": len(jobs), "by_status": dict(by_status), "lost": len(pending), "lost_ids": sorted(pending)[:20]},
         "long_jobs": {"count": len(long_ids), "running_throughout": long_ok, "final": long_final},
+        "client_cpu_share": round(client_cpu / elapsed, 3),
+        "load_average": {"start": round(load0, 2), "end": round(load1, 2)},
     }
 
 
@@ -211,7 +273,10 @@ def markdown(res: dict) -> str:
         f"({res['workers']} worker processes, SQLite), while two long `bfs` jobs run. Each client creates a "
         "board, submits a short `bfs` job, polls it every 100 ms until it ends, fetches the solution, and now and "
         "then lists boards, fetches a board and asks for health. Clients and service share the machine: "
-        f"{m['cores']} cores, Python {m['python']}, {m['system']}.",
+        f"{m['cores']} cores, Python {m['python']}, {m['system']}; the load generator (a minimal asyncio "
+        f"HTTP/1.1 client, one keep-alive connection per client) used {100 * res['client_cpu_share']:.0f} % of a core, "
+        f"and the 1-minute load average went from {res['load_average']['start']} to {res['load_average']['end']} "
+        "(other work on the machine included).",
         "",
         f"- requests: {res['requests']} ({res['rps']} per second), errors: **{res['errors']}**",
         f"- jobs submitted: {res['jobs']['submitted']}, ended: {dict(res['jobs']['by_status'])}, lost: **{res['jobs']['lost']}**",

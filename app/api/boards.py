@@ -23,6 +23,8 @@ router = APIRouter(prefix="/boards", tags=["boards"])
 
 #: Most tile positions one frames answer may hold (frames x tiles).
 FRAME_BUDGET = 2_000_000
+#: Bodies up to this size are parsed on the event loop, larger ones in a worker thread.
+INLINE_BODY = 16_384
 
 Format = Literal["native", "reference"]
 
@@ -185,13 +187,19 @@ async def create_board(request: Request, response: Response, ctx: Ctx) -> dict:
     ctype = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
     if ctype and ctype != "application/json" and not ctype.endswith("+json"):
         raise ApiError(415, "body", f"content type {ctype!r}: send JSON with Content-Type: application/json")
-    row = await run_in_threadpool(_create, ctx, raw)
+    # A small document is parsed in well under a millisecond: a hop to a worker
+    # thread would cost more than it saves. Large ones, and generating, run off the loop.
+    if len(raw) > INLINE_BODY:
+        row = await run_in_threadpool(lambda: _create(ctx, _decode(raw)))
+    else:
+        data = _decode(raw)
+        row = await run_in_threadpool(_create, ctx, data) if "generate" in data else _create(ctx, data)
     response.headers["Location"] = f"/api/boards/{row['id']}"
     return board_out(row, ctx)
 
 
-def _create(ctx: Context, raw: bytes) -> dict:
-    """Parse, check and store a new board (off the event loop: parsing and generating take time)."""
+def _decode(raw: bytes) -> dict:
+    """The request body as a JSON object."""
     if not raw.strip():
         raise ApiError(422, "body", "a JSON body is required")
     try:
@@ -202,6 +210,11 @@ def _create(ctx: Context, raw: bytes) -> dict:
         raise ApiError(400, "body", "not UTF-8 text") from None
     if not isinstance(data, dict):
         raise ApiError(422, "body", "expected a JSON object: an instance document or {\"generate\": {...}}")
+    return data
+
+
+def _create(ctx: Context, data: dict) -> dict:
+    """Check and store a new board, from a document or from generator parameters."""
     if "generate" in data:
         inst, params = _generate(ctx, data)
         source, generator = "generated", params
@@ -225,7 +238,7 @@ async def list_boards(ctx: Ctx, offset: Offset = 0, limit: Limit = 50) -> dict:
 
 @router.get("/{board_id}", response_model=schemas.BoardDetail, responses={404: {"model": schemas.Error}},
             summary="Fetch a board with its instance in either format")
-async def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
+def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
     row, inst = load_board(ctx, board_id, "board_id")
     doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
     return {**board_out(row, ctx), "format": format, "instance": doc}
@@ -233,7 +246,7 @@ async def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", de
 
 @router.get("/{board_id}/instance", responses={200: {"content": {"application/json": {}}}, 404: {"model": schemas.Error}},
             summary="The board's instance document alone (a file `tilt` reads)")
-async def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
+def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
     _row, inst = load_board(ctx, board_id, "board_id")
     doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
     return JSONResponse(doc)

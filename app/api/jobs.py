@@ -95,7 +95,7 @@ def _solved(job: dict) -> dict:
 @router.post("", status_code=202, response_model=schemas.Job,
              responses={404: {"model": schemas.Error}, 422: {"model": schemas.Error}, 429: {"model": schemas.Error}},
              summary="Submit a solve job; poll the Location it answers with")
-def submit(body: schemas.JobCreate, response: Response, ctx: Ctx) -> dict:
+async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx) -> dict:
     s = ctx.settings
     planner = body.planner if body.planner is not None else planners.DEFAULT_PLANNER
     timeout = body.timeout_s if body.timeout_s is not None else s.default_timeout
