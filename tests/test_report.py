@@ -76,8 +76,10 @@ def table_rows(md: str, heading: str) -> list[list[str]]:
     return out
 
 
-@pytest.fixture
-def made(tmp_path) -> tuple[Path, list[dict]]:
+@pytest.fixture(scope="module")
+def made(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
+    """One report of the sample rows, shared by the tests that only read it."""
+    tmp_path = tmp_path_factory.mktemp("report")
     rows = sample_rows()
     src = write_jsonl(tmp_path / "r.jsonl", rows)
     out = tmp_path / "report"
