@@ -230,26 +230,29 @@ def parse_rows(data: bytes, notes: list[str] | None = None) -> tuple[list[dict],
     for n, line in enumerate(lines, 1):
         if not line.strip():
             continue
-        try:
-            row = json.loads(line)
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            row = None
-        if isinstance(row, dict):
+        row = _object(line)
+        if row is not None:
             rows.append(row)
         elif notes is not None:
             notes.append(f"line {n}: not a JSON object; ignored")
     if tail.strip():
-        try:
-            row = json.loads(tail)
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            row = None
-        if isinstance(row, dict):
+        row = _object(tail)
+        if row is not None:
             rows.append(row)
         else:
             keep = len(data) - len(tail)
             if notes is not None:
                 notes.append(f"dropped a half-written last line ({len(tail)} bytes)")
     return rows, keep
+
+
+def _object(line: bytes) -> dict | None:
+    """The JSON object on one line, or None."""
+    try:
+        row = json.loads(line)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    return row if isinstance(row, dict) else None
 
 
 def read_rows(path: str | Path) -> list[dict]:

@@ -36,11 +36,10 @@ from tiltcore.runner import Outcome
 from ..settings import Settings
 from ..store import Store
 from .base import job_end, job_instance
+from .local import LocalExecutor
 
 log = logging.getLogger("tilt.jobs")
 
-#: Seconds between two looks at the store for cancel requests made elsewhere.
-CANCEL_SCAN = 1.0
 #: Seconds between two looks at the queue when nobody knocked.
 CLAIM_EVERY = 1.0
 #: Seconds between two looks at the cluster's size.
@@ -63,6 +62,12 @@ class _Job:
     attempts: int
     cancel_at: float | None = None
     worker: dict = field(default_factory=dict)
+    executor: Any = None
+
+    def cancel(self) -> None:
+        """Ask the task to stop its run (once; later calls do nothing)."""
+        if self.cancel_at is None and self.executor is not None:
+            self.executor._cancel_run(self)
 
 
 class DaskExecutor:
@@ -96,15 +101,8 @@ class DaskExecutor:
         self._last_scan = 0.0
 
     # -- the API's verbs ---------------------------------------------------------------
-    def start(self) -> None:
-        self.recovered = self.store.recover()
-        again, failed = self.recovered
-        if again:
-            log.warning("jobs interrupted by the last stop, queued again: %s", again)
-        if failed:
-            log.warning("jobs interrupted twice, marked failed: %s", failed)
-        self._thread = threading.Thread(target=self._loop, name="tilt-dask-executor", daemon=True)
-        self._thread.start()
+    #: Recover the store's interrupted jobs and start the dispatcher thread (on ``_loop``), as locally.
+    start = LocalExecutor.start
 
     def stop(self) -> None:
         self._stopping.set()
@@ -232,9 +230,9 @@ class DaskExecutor:
                 log.warning("could not submit job %s: %s", job_id, e)
                 self.store.requeue(job_id, count_attempt=False)
                 return
-            self.runs[job_id] = _Job(job_id, fut, event, int(job["attempts"]))
+            self.runs[job_id] = _Job(job_id, fut, event, int(job["attempts"]), executor=self)
             if job["cancel_requested"]:
-                self._cancel_run(self.runs[job_id])
+                self.runs[job_id].cancel()
 
     def _take_news(self) -> None:
         while True:
@@ -251,17 +249,10 @@ class DaskExecutor:
             elif msg.get("event") == "progress" and isinstance(msg.get("progress"), dict):
                 self.store.record_progress(job.job_id, msg["progress"])
 
-    def _forward_cancels(self) -> None:
-        with self._cancel_lock:
-            ids, self._cancels = self._cancels, set()
-        now = time.monotonic()
-        if self.runs and now - self._last_scan > CANCEL_SCAN:
-            self._last_scan = now
-            ids |= self._cancel_requested_in_store()
-        for job_id in ids:
-            job = self.runs.get(job_id)
-            if job is not None and job.cancel_at is None:
-                self._cancel_run(job)
+    #: Cancel requests made here (``cancel``) and, every local.CANCEL_SCAN seconds, in the store
+    #: (by another process), passed on to the running jobs: the same rules as locally.
+    _forward_cancels = LocalExecutor._forward_cancels
+    _cancel_requested_in_store = LocalExecutor._cancel_requested_in_store
 
     def _cancel_run(self, job: _Job) -> None:
         from distributed import Event
@@ -273,13 +264,6 @@ class DaskExecutor:
             log.warning("could not signal the cancel of job %s: %s", job.job_id, e)
         if job.future.status == "pending" and not job.worker:
             job.future.cancel()  # not started anywhere yet: it need not start at all
-
-    def _cancel_requested_in_store(self) -> set[int]:
-        ids = list(self.runs)
-        rows = self.store.conn().execute(
-            f"SELECT id FROM jobs WHERE cancel_requested = 1 AND id IN ({', '.join('?' * len(ids))})", ids
-        ).fetchall()
-        return {int(r[0]) for r in rows}
 
     def _record(self, job: _Job) -> None:
         """Turn a finished future into the job's end state."""
