@@ -8,6 +8,7 @@ the reverse order. ``uvicorn --factory app.main:create_app`` works too.
 
 from __future__ import annotations
 
+import gc
 import importlib
 import json
 import logging
@@ -67,7 +68,12 @@ def _start_viewer(module: Any, settings: Settings) -> Any:
 
 
 def _warm_simulator() -> None:
-    """Load the simulator's kernels in the background so the first simulate request is quick."""
+    """Load the simulator's kernels in the background so the first simulate request is quick.
+
+    Then freeze what is loaded by now (modules, compiled kernels: ~10^5 objects)
+    out of the garbage collector's reach: a full collection over them stalls
+    every request for about 0.1 s; afterwards it only walks newer objects.
+    """
     try:
         from tiltcore.model import Board, GlueRules, Instance, Tile
         from tiltcore.sim import replay
@@ -77,6 +83,8 @@ def _warm_simulator() -> None:
         replay(inst, "NESW", full_tilt=True)
     except Exception:  # pragma: no cover - warming is only an optimisation
         log.exception("could not warm the simulator")
+    gc.collect()
+    gc.freeze()
 
 
 @asynccontextmanager
