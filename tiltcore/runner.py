@@ -27,6 +27,7 @@ Messages (pickled tuples):
 from __future__ import annotations
 
 import ctypes
+import gc
 import itertools
 import math
 import os
@@ -608,6 +609,10 @@ def launcher_main(argv: list[str]) -> None:
     for name in preload:
         importlib.import_module(name)
     seconds = _warm_up(own) if warm else 0.0
+    # Runs inherit everything loaded so far; frozen, the garbage collector of a
+    # run neither walks it (time) nor touches its pages (copy-on-write memory).
+    gc.collect()
+    gc.freeze()
     me = os.getpid()
     sock.send(pickle.dumps(("ready", me, seconds)))
     children: dict[int, int] = {}
