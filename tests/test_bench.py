@@ -191,7 +191,7 @@ def cluster() -> Iterator[str]:
     """A LocalCluster of two worker processes on loopback, warmed by the bench preload hook."""
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, memory_limit=0, preload=["tiltcore.bench"]) as c:
+                                  dashboard_address=":0", memory_limit=0, preload=["tiltcore.bench"]) as c:
         yield c.scheduler_address
 
 
@@ -262,3 +262,12 @@ def test_a_dask_sweep_interrupted_and_resumed_is_complete(slow_dir, tmp_path, cl
     second = start_bench(args, tmp_path / "second.log")
     assert second.wait(180) == 0, (tmp_path / "second.log").read_text()
     check_complete(out, slow_dir, planners)
+
+
+def test_dask_local_starts_its_own_cluster_and_closes_it(tiny_dir, tmp_path, capsys):
+    out = tmp_path / "r.jsonl"
+    argv = ["bench", str(tiny_dir / "cave_2_8_0_1_notfixed_1.json"), "--planner", "ggd", "--timeout", "10",
+            "--dask", "local", "--workers", "1", "-q", "--out", str(out)]
+    assert cli.main(argv) == 0
+    assert [r["status"] for r in rows_of(out)] == ["solved"]
+    assert "a local Dask cluster of 1 worker" in capsys.readouterr().err

@@ -23,6 +23,7 @@ import errno
 import fcntl
 import hashlib
 import json
+import logging
 import os
 import re
 import signal
@@ -650,6 +651,13 @@ def run_remote(
     return {"outcome": outcome.to_dict(), "worker": worker.address, "pid": run.pid, "load": load_average()}
 
 
+def _ignore_sigint() -> Any:
+    """Ignore SIGINT (from the main thread only); return the handler to restore, or None."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def dask_client(address: str, workers: int) -> tuple[Any, Any]:
     """A client of the scheduler at ``address``, or of a new LocalCluster for ``local``.
 
@@ -658,8 +666,15 @@ def dask_client(address: str, workers: int) -> tuple[Any, Any]:
     from distributed import Client, LocalCluster
 
     if address == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, memory_limit=0)
+        # Worker processes started while SIGINT is ignored keep ignoring it, so a
+        # Ctrl-C reaches only this process, which stops the runs in order.
+        old = _ignore_sigint()
+        try:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=":0", memory_limit=0, silence_logs=logging.ERROR)
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
         return Client(cluster), cluster
     try:
         return Client(address, timeout=30), None

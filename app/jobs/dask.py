@@ -162,7 +162,7 @@ class DaskExecutor:
         if self.address == "local":
             self.cluster = LocalCluster(
                 n_workers=self.settings.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, memory_limit=0,
+                dashboard_address=":0", memory_limit=0,
             )
             client = Client(self.cluster, set_as_default=False)
         else:

@@ -30,7 +30,7 @@ distributed = pytest.importorskip("distributed")
 def cluster() -> Iterator[str]:
     """The address of a LocalCluster with two single-threaded worker processes."""
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, memory_limit=0) as c:
+                                  dashboard_address=":0", memory_limit=0) as c:
         yield c.scheduler_address
 
 
