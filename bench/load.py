@@ -172,7 +172,19 @@ async def client_loop(n: int, url: str, stats: Stats, deadline: float, jobs: lis
     await c.close()
 
 
-async def run_load(url: str, clients: int, seconds: float) -> dict:
+def cpu_seconds(pid: int | None) -> float | None:
+    """CPU seconds used so far by process ``pid`` (Linux), or None."""
+    if pid is None:
+        return None
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+async def run_load(url: str, clients: int, seconds: float, server_pid: int | None = None) -> dict:
     stats = Stats()
     jobs: list[int] = []
     long_ids: list[int] = []
@@ -190,11 +202,13 @@ async def run_load(url: str, clients: int, seconds: float) -> dict:
                 await asyncio.sleep(0.1)
         t0 = time.monotonic()
         cpu0 = time.process_time()
+        server0 = cpu_seconds(server_pid)
         load0 = os.getloadavg()[0]
         deadline = t0 + seconds
         await asyncio.gather(*(client_loop(n, url, stats, deadline, jobs) for n in range(clients)))
         elapsed = time.monotonic() - t0
         client_cpu = time.process_time() - cpu0
+        server1 = cpu_seconds(server_pid)
         load1 = os.getloadavg()[0]
         long_states = [(await c.get(f"/api/jobs/{j}")).json() for j in long_ids]
         long_ok = all(j["status"] == "running" and (j["progress"] or {}).get("nodes", 0) > 0 for j in long_states)
@@ -234,6 +248,7 @@ async def run_load(url: str, clients: int, seconds: float) -> dict:
         "jobs": {"submitted": len(jobs), "by_status": dict(by_status), "lost": len(pending), "lost_ids": sorted(pending)[:20]},
         "long_jobs": {"count": len(long_ids), "running_throughout": long_ok, "final": long_final},
         "client_cpu_share": round(client_cpu / elapsed, 3),
+        "service_cpu_share": round((server1 - server0) / elapsed, 3) if server0 is not None and server1 is not None else None,
         "load_average": {"start": round(load0, 2), "end": round(load1, 2)},
     }
 
@@ -266,6 +281,7 @@ def start_server(workers: int, db: Path, log: Path) -> tuple[subprocess.Popen, s
 
 def markdown(res: dict) -> str:
     m = res["machine"]
+    p99 = res["routes"].get("GET /api/jobs/{id}", {}).get("p99_ms", float("nan"))
     lines = [
         "# Load benchmark of the service",
         "",
@@ -281,7 +297,13 @@ def markdown(res: dict) -> str:
         f"- requests: {res['requests']} ({res['rps']} per second), errors: **{res['errors']}**",
         f"- jobs submitted: {res['jobs']['submitted']}, ended: {dict(res['jobs']['by_status'])}, lost: **{res['jobs']['lost']}**",
         f"- long jobs running throughout: {res['long_jobs']['running_throughout']} (then cancelled: {res['long_jobs']['final']})",
-        f"- target p99 of `GET /api/jobs/{{id}}` under 50 ms: **{res['routes'].get('GET /api/jobs/{id}', {}).get('p99_ms')} ms**",
+        f"- p99 of `GET /api/jobs/{{id}}`: **{p99} ms**",
+        f"- service process (API, store, dispatcher; not the job processes): "
+        + (f"{100 * res['service_cpu_share']:.0f} % of a core" if res.get("service_cpu_share") is not None else "not measured"),
+        "",
+        "Targets: p99 of fetching a job under 50 ms: " + ("met" if p99 < 50 else "**not met**")
+        + "; no errors: " + ("met" if res["errors"] == 0 else "**not met**")
+        + "; no job lost: " + ("met" if res["jobs"]["lost"] == 0 else "**not met**") + ".",
         "",
         "| route | requests | per s | p50 ms | p99 ms | max ms | errors |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
@@ -306,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         url = args.url
         if url is None:
             proc, url = start_server(args.workers, Path(tmp.name) / "tilt.db", Path(tmp.name) / "serve.log")
-        res = asyncio.run(run_load(url, args.clients, args.seconds))
+        res = asyncio.run(run_load(url, args.clients, args.seconds, proc.pid if proc else None))
     finally:
         if proc is not None:
             proc.send_signal(signal.SIGTERM)
