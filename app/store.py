@@ -223,6 +223,11 @@ class Store:
         self._remember(board_id, inst)
         return inst
 
+    def cached_instance(self, board_id: int) -> Instance | None:
+        """The board's instance if it is parsed already (never touches the database)."""
+        with self._lock:
+            return self._instances.get(board_id)
+
     def _remember(self, board_id: int, inst: Instance) -> None:
         with self._lock:
             self._instances[board_id] = inst

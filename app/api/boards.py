@@ -25,6 +25,8 @@ router = APIRouter(prefix="/boards", tags=["boards"])
 FRAME_BUDGET = 2_000_000
 #: Bodies up to this size are parsed on the event loop, larger ones in a worker thread.
 INLINE_BODY = 16_384
+#: Boards up to this many cells are converted on the event loop, larger ones in a worker thread.
+INLINE_CELLS = 4096
 
 Format = Literal["native", "reference"]
 
@@ -236,20 +238,36 @@ async def list_boards(ctx: Ctx, offset: Offset = 0, limit: Limit = 50) -> dict:
             "next": next_page("/api/boards", offset, limit, total)}
 
 
+def _document(inst: Instance, format: str) -> dict:
+    return formats.to_native(inst) if format == "native" else formats.to_reference(inst)
+
+
+async def _document_of(inst: Instance, format: str) -> dict:
+    """The instance as a document; big boards are converted off the event loop."""
+    if inst.board.width * inst.board.height <= INLINE_CELLS:
+        return _document(inst, format)
+    return await run_in_threadpool(_document, inst, format)
+
+
 @router.get("/{board_id}", response_model=schemas.BoardDetail, responses={404: {"model": schemas.Error}},
             summary="Fetch a board with its instance in either format")
-def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
-    row, inst = load_board(ctx, board_id, "board_id")
-    doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
-    return {**board_out(row, ctx), "format": format, "instance": doc}
+async def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
+    row, inst = await _load(ctx, board_id)
+    return {**board_out(row, ctx), "format": format, "instance": await _document_of(inst, format)}
 
 
 @router.get("/{board_id}/instance", responses={200: {"content": {"application/json": {}}}, 404: {"model": schemas.Error}},
             summary="The board's instance document alone (a file `tilt` reads)")
-def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
-    _row, inst = load_board(ctx, board_id, "board_id")
-    doc = formats.to_native(inst) if format == "native" else formats.to_reference(inst)
-    return JSONResponse(doc)
+async def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
+    _row, inst = await _load(ctx, board_id)
+    return JSONResponse(await _document_of(inst, format))
+
+
+async def _load(ctx: Context, board_id: int) -> tuple[dict, Instance]:
+    """``load_board`` without parsing a board on the event loop (cached boards need no parsing)."""
+    if ctx.store.cached_instance(board_id) is not None:
+        return load_board(ctx, board_id, "board_id")
+    return await run_in_threadpool(load_board, ctx, board_id, "board_id")
 
 
 @router.delete("/{board_id}", status_code=204, responses={404: {"model": schemas.Error}},
