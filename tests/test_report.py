@@ -167,3 +167,14 @@ def test_an_empty_results_file_still_gives_a_report(tmp_path):
 def test_a_missing_results_file_is_bad_input(tmp_path, capsys):
     assert cli.main(["report", str(tmp_path / "nope.jsonl"), "-o", str(tmp_path / "out")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_a_sweep_of_p2_stands_beside_the_papers_instanceset2_not_p1(tmp_path):
+    rows = [r | {"set": "p2"} for r in sample_rows()]
+    out = tmp_path / "out"
+    summary = report.write_report([write_jsonl(tmp_path / "p2.jsonl", rows)], out)
+    assert summary["compare_with"] == "instanceset2"
+    md = (out / "summary.md").read_text()
+    body = {cells[0]: cells for cells in table_rows(md, "## Solved per planner")}
+    assert body["dfp"][8:] == ["60.0 %"] and body["ggd"][8:] == ["–"]
+    assert "p1-like" not in md.split("## Share solved by number of tiles")[0]

@@ -43,6 +43,10 @@ PAPER_SHARE_IS1 = {"dfp": 0.90}
 #: Shares solved by the reference implementation with 10 s per run on this
 #: machine on instances drawn like ``p1`` (../shared/instances/README.md).
 REFERENCE_SHARE_P1_10S = {"ggd": 0.45, "mmpt": 0.70, "dfp": 0.93}
+#: The lowest share per target size the paper reports for InstanceSet2 (Sec. V-B, 600 s; DFP over seed instances).
+PAPER_SHARE_IS2_FLOOR = {"dfp": 0.60}
+#: Instance sets compared with the paper's InstanceSet2 rather than InstanceSet1.
+IS2_SETS = frozenset({"p2", "instanceset2"})
 #: What the paper says of InstanceSet2 (Sec. V-B), quoted beside our target-size table.
 PAPER_IS2_NOTES = (
     "DFP's share solved does not fall under 60 % for any target size (seed instances only).",
@@ -177,6 +181,7 @@ def summarise(rows: Sequence[dict]) -> dict:
             "unverified_solved": sum(1 for r in ok if not r.get("verified")),
             "reference_p1_10s": REFERENCE_SHARE_P1_10S.get(planner),
             "paper_is1": PAPER_SHARE_IS1.get(planner),
+            "paper_is2_floor": PAPER_SHARE_IS2_FLOOR.get(planner),
         }
     ratios = length_ratios(rows)
     table_i = {}
@@ -195,6 +200,7 @@ def summarise(rows: Sequence[dict]) -> dict:
             seed[s][key] = {**share(part), "seconds": quartiles([float(r.get("seconds") or 0) for r in solved(part)])}
     instances = {(r.get("name"), r.get("digest")) for r in rows}
     ends = [float(r["finished_at"]) for r in rows if r.get("finished_at")]
+    sets = {str(r.get("set")) for r in rows if r.get("set")}
     return {
         "conditions": {
             "load": quartiles([float(r["load"]) for r in rows if r.get("load") is not None]),
@@ -206,7 +212,9 @@ def summarise(rows: Sequence[dict]) -> dict:
         "instances": len(instances),
         "series": names,
         "timeouts": sorted({float(r.get("timeout") or 0) for r in rows}),
-        "sets": sorted({str(r.get("set")) for r in rows if r.get("set")}),
+        "sets": sorted(sets),
+        # Which of the paper's sets our figures stand beside: the second only for sets drawn like it.
+        "compare_with": "instanceset2" if sets and sets <= IS2_SETS else "instanceset1",
         "planners": planners,
         "by_tiles": group_shares(rows, label, "tiles"),
         "by_size": group_shares(rows, label, "size"),
@@ -277,18 +285,25 @@ def markdown(summary: dict, title: str, sources: Sequence[str]) -> str:
                   + (f" over {c['span_seconds'] / 60:.1f} min" if c.get("span_seconds") else "")
                   + ". Runtimes depend on the machine and on what else it was doing."]
     lines += ["", "## Solved per planner", ""]
-    lines += ["Share of runs solved. *Reference, p1-like, 10 s*: the 2023 reference implementation with 10 s per"
-              " instance on this machine, on instances drawn like `p1` (../shared/instances/README.md). *Paper,"
-              " InstanceSet1, 600 s*: Sec. V-A of the paper. DFP runs only on instances with a seed tile.", ""]
+    is2 = s["compare_with"] == "instanceset2"
+    if is2:
+        lines += ["Share of runs solved. *Paper, InstanceSet2, 600 s, lowest per target size*: Sec. V-B of the paper."
+                  " DFP runs only on instances with a seed tile.", ""]
+        refs = [("paper, InstanceSet2, 600 s, lowest per target size", "paper_is2_floor")]
+    else:
+        lines += ["Share of runs solved. *Reference, p1-like, 10 s*: the 2023 reference implementation with 10 s per"
+                  " instance on this machine, on instances drawn like `p1` (../shared/instances/README.md). *Paper,"
+                  " InstanceSet1, 600 s*: Sec. V-A of the paper. DFP runs only on instances with a seed tile.", ""]
+        refs = [("reference, p1-like, 10 s", "reference_p1_10s"), ("paper, InstanceSet1, 600 s", "paper_is1")]
     statuses = ["solved", "infeasible", "timeout", "budget", "failed"]
     body = []
     for n in names:
         p = s["planners"][n]
         st = p["statuses"]
         body.append([n, p["runs"], p["solved"], pct(p["share"]), *(st.get(k, 0) for k in statuses[1:]),
-                     pct(p["reference_p1_10s"]), pct(p["paper_is1"])])
+                     *(pct(p[key]) for _, key in refs)])
     lines += table(["planner", "runs", "solved", "share", "infeasible", "timeout", "budget", "failed",
-                    "reference, p1-like, 10 s", "paper, InstanceSet1, 600 s"], body)
+                    *(head for head, _ in refs)], body)
     unverified = sum(p["unverified_solved"] for p in s["planners"].values())
     lines += ["", f"Every solved plan was replayed and checked: {unverified} unverified." if not unverified
               else f"**{unverified} solved runs are not marked verified.**"]
@@ -409,6 +424,11 @@ def plot_per_planner(summary: dict, path: Path) -> None:
     for i, n in enumerate(names):
         p = summary["planners"][n]
         ax.text(i, ours[i] + 1, f"{ours[i]:.0f}", ha="center", va="bottom", fontsize="small")
+        if summary["compare_with"] == "instanceset2":
+            if p["paper_is2_floor"] is not None:
+                ax.plot([i - 0.4, i + 0.4], [100 * p["paper_is2_floor"]] * 2, color="tab:red", lw=2.5, ls="--",
+                        label="paper, InstanceSet2, 600 s: lowest per target size")
+            continue
         if p["reference_p1_10s"] is not None:
             ax.plot([i - 0.4, i + 0.4], [100 * p["reference_p1_10s"]] * 2, color="tab:orange", lw=2.5,
                     label="reference code, p1-like, 10 s")
