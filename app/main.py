@@ -15,9 +15,11 @@ import logging
 import sys
 import threading
 from contextlib import asynccontextmanager
+from pathlib import Path
 from typing import Any, AsyncIterator
 
-from fastapi import APIRouter, FastAPI
+from fastapi import APIRouter, FastAPI, Request
+from fastapi.responses import HTMLResponse, JSONResponse, Response
 
 from . import __version__
 from .api import api
@@ -28,6 +30,8 @@ from .settings import Settings, SettingsError
 from .store import Store
 
 log = logging.getLogger("tilt")
+#: The page a browser gets at ``/`` (static/ beside the packages).
+LANDING = Path(__file__).resolve().parent.parent / "static" / "index.html"
 
 DESCRIPTION = """\
 Compute, check and show motion plans for the tilt model of self-assembly.
@@ -182,10 +186,20 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
 
     @app.get("/", include_in_schema=False)
-    async def index() -> dict:
+    async def index(request: Request) -> Response:
+        """The landing page for browsers; a short JSON map for everyone else."""
         ctx = app.state.ctx
-        return {"service": "tilt", "version": __version__, "api": "/api", "docs": "/docs",
-                "health": "/api/health", "viewer": ctx.links.url if ctx else None}
+        viewer = ctx.links.url if ctx else None
+        if "text/html" in request.headers.get("accept", "") and LANDING.is_file():
+            from tiltcore.planners import DEFAULT_PLANNER
+
+            page = LANDING.read_text()
+            for key, value in (("version", __version__), ("viewer", viewer or "/viewer"),
+                               ("api", settings.api_url), ("planner", DEFAULT_PLANNER)):
+                page = page.replace("{" + key + "}", value)
+            return HTMLResponse(page)
+        return JSONResponse({"service": "tilt", "version": __version__, "api": "/api", "docs": "/docs",
+                             "health": "/api/health", "viewer": viewer})
 
     return app
 
