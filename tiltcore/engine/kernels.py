@@ -188,3 +188,30 @@ def labels_of(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack):
     count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
     clear_occupancy(pos, occ)
     return count
+
+
+@njit(cache=True)
+def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group_start, target_mask, target_size,
+                  occ, labels, blocked_poly, stack, sizes, out):
+    """Play direction indices ``moves`` from ``pos``; canonical states into ``out[0..len]``.
+
+    Returns the index of the first assembled state, or -1.
+    """
+    n = pos.shape[0]
+    cur = pos.copy()
+    nxt = pos.copy()
+    canonicalize(cur, group_start)
+    out[0, :] = cur
+    first = -1
+    for k in range(moves.shape[0] + 1):
+        if k > 0:
+            if full_step(cur, moves[k - 1], kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack, nxt):
+                for i in range(n):
+                    cur[i] = nxt[i]
+                canonicalize(cur, group_start)
+            out[k, :] = cur
+        if first < 0:
+            count = labels_of(cur, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+            if assembled(labels, count, cur, target_mask, target_size, sizes):
+                first = k
+    return first

@@ -1,5 +1,7 @@
 """The compiled search over configurations: breadth-first, A* and greedy.
 
+What a search looks for is its goal (goals.py): the target assembled
+(h_GD), one step of incremental construction, or a given configuration.
 States are rows of tile cells in canonical form (interchangeable tiles
 sorted), stored in one 2-D array with a parent index, the move that made
 them, g and h per node. The frontier is the node array itself for
@@ -20,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from .arrays import Arrays
+from .goals import CONFIG, GD, STEP, Goal, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd
 from .kernels import assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash
@@ -33,7 +36,7 @@ MODES = {"bfs": BFS, "astar": ASTAR, "greedy": GREEDY}
 CONTINUE, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 OPEN, CLOSED, TERMINAL = 0, 1, 2
 # scalar slots
-NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT = range(7)
+NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE = range(8)
 
 Problem = namedtuple(
     "Problem",
@@ -80,16 +83,27 @@ def _key(mode, g, h, aux, node):
 
 
 @njit(cache=True, inline='always')
-def _evaluate(child, labels, count, P, W, C):
-    if not P.prune:
-        return 0, 0, False
-    return evaluate_gd(child, labels, count, P, W, C)
+def _evaluate(child, labels, count, P, G, W, C):
+    """``(h, aux, terminal)`` of a new configuration under the search's goal."""
+    if is_gd_goal(G) or G.mode == GD:
+        if not P.prune:
+            return 0, 0, False
+        return evaluate_gd(child, labels, count, P, W, C)
+    if G.mode == STEP:
+        return evaluate_step(child, labels, count, P, G, W)
+    if G.mode == CONFIG and P.prune:
+        h, aux, term = evaluate_gd(child, labels, count, P, W, C)
+        if h == PRUNED or term:
+            return h, aux, term
+    return evaluate_config(child, labels, count, P, G, W)
 
 
 @njit(cache=True)
-def search_chunk(mode, P, W, D, sc, C, budget):
+def search_chunk(mode, P, G, W, D, sc, C, budget):
     """Expand up to ``budget`` nodes; returns CONTINUE, FOUND, EXHAUSTED or GROW."""
     n_target = P.target_cells.shape[0]
+    # goals other than "X assembled" end only at terminal configurations
+    assemble_goal = is_gd_goal(G) or G.mode == GD or G.mode == CONFIG
     n = sc[NODES]
     done = 0
     while done < budget:
@@ -122,7 +136,7 @@ def search_chunk(mode, P, W, D, sc, C, budget):
         pos = D.states[node]
         fill_occupancy(pos, W.occ)
         count = bond_labels(pos, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ, W.labels, W.stack)
-        if mode == ASTAR and assembled(W.labels, count, pos, P.target_mask, n_target, W.sizes):
+        if mode == ASTAR and assemble_goal and assembled(W.labels, count, pos, P.target_mask, n_target, W.sizes):
             clear_occupancy(pos, W.occ)
             sc[GOAL] = node
             sc[NODES] = n
@@ -145,13 +159,13 @@ def search_chunk(mode, P, W, D, sc, C, budget):
             fill_occupancy(child, W.occ2)
             ccount = bond_labels(child, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ2, W.labels2, W.stack)
             clear_occupancy(child, W.occ2)
-            goal = mode != ASTAR and assembled(W.labels2, ccount, child, P.target_mask, n_target, W.sizes)
+            goal = mode != ASTAR and assemble_goal and assembled(W.labels2, ccount, child, P.target_mask, n_target, W.sizes)
             hv = 0
             aux = 0
             term = False
             if not goal:
-                hv, aux, term = _evaluate(child, W.labels2, ccount, P, W, C)
-                if hv == PRUNED:
+                hv, aux, term = _evaluate(child, W.labels2, ccount, P, G, W, C)
+                if hv == PRUNED or (not is_gd_goal(G) and mode == ASTAR and g + hv >= G.fcap):
                     sc[PRUNED_COUNT] += 1
                     continue
             D.states[n, :] = child
@@ -165,6 +179,7 @@ def search_chunk(mode, P, W, D, sc, C, budget):
             D.table[slot] = slot_value(hsh, n)
             if hv < sc[BEST_H]:
                 sc[BEST_H] = hv
+                sc[BEST_NODE] = n
             if goal or (term and mode != ASTAR):
                 sc[GOAL] = n
                 sc[NODES] = n + 1
@@ -181,14 +196,14 @@ def search_chunk(mode, P, W, D, sc, C, budget):
 
 
 @njit(cache=True)
-def evaluate_root(pos, P, W, C):
+def evaluate_root(pos, P, G, W, C):
     """``(assembled, h, aux, terminal)`` of a configuration, for the search root."""
     fill_occupancy(pos, W.occ)
     count = bond_labels(pos, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ, W.labels, W.stack)
     clear_occupancy(pos, W.occ)
-    if assembled(W.labels, count, pos, P.target_mask, P.target_cells.shape[0], W.sizes):
+    if (G.mode == GD or G.mode == CONFIG) and assembled(W.labels, count, pos, P.target_mask, P.target_cells.shape[0], W.sizes):
         return True, 0, 0, False
-    h, aux, term = _evaluate(pos, W.labels, count, P, W, C)
+    h, aux, term = _evaluate(pos, W.labels, count, P, G, W, C)
     return False, h, aux, term
 
 
@@ -205,64 +220,91 @@ class Outcome:
     pruned: int = 0
 
 
+def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Problem:
+    """The read-only arrays of a search over instance ``a`` (see :class:`Search`)."""
+    n_target = len(a.target_cells)
+    no_extra = a.n == n_target
+    alt = bool(alt_stop and no_extra and not a.has_seed)
+    cells = a.cells
+    bit_of = np.full(cells, -1, dtype=np.int64)
+    bit_of[a.target_cells] = np.arange(n_target) if n_target <= 64 else -1
+    xs = np.sort(a.target_cells)
+    x_rel = (xs - xs[0]).astype(np.int64)
+    slide = translation_distance(x_rel, len(x_rel), int(xs[0]), a.blocked, a.offs) if alt else np.zeros(1, np.int32)
+    rng = np.random.default_rng(0x7111)
+    zobrist = rng.integers(-(2**63), 2**63 - 1, size=(max(len(a.kind_glues), 1), cells), dtype=np.int64)
+    return Problem(
+        a.blocked, a.offs, a.kind, a.fixed, a.stick, a.group_start, a.target_mask, a.target_cells, bit_of,
+        bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide, shape_key(x_rel, len(x_rel)),
+        a.has_seed, no_extra, alt, prune,
+    )
+
+
+def make_work(a: Arrays) -> Work:
+    """Scratch buffers of one search (reusable by searches that run one after another)."""
+    n = max(a.n, 1)
+    cells = a.cells
+    n_target = len(a.target_cells)
+    return Work(
+        np.zeros(cells, np.int32), np.zeros(cells, np.int32), np.zeros(n, np.int64), np.zeros(n, np.int64),
+        np.zeros(n, np.uint8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(a.n, a.dtype),
+        np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
+        np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
+        np.zeros((3, max(n_target, 1)), np.uint64), np.zeros(3, np.int64), np.zeros(3, np.int64), np.zeros(3, np.int64),
+        np.zeros(n, np.uint8),
+    )
+
+
 class Search:
     """One search over an instance's configurations (see module docstring).
 
     ``mode`` is ``bfs``, ``astar`` or ``greedy``; the heuristic is h_GD with the
     sound pruning rules (``prune=False`` turns both off; bfs ignores h).
     ``alt_stop`` enables the alternative stop condition, used only when the
-    instance has neither extra tiles nor a seed.
+    instance has neither extra tiles nor a seed. ``goal`` replaces "X
+    assembled" (goals.py); ``problem``, ``work`` and ``caches`` let searches
+    that run one after another share their read-only arrays, scratch buffers
+    and lossy caches; ``cap`` is the initial node capacity.
     """
 
-    def __init__(self, a: Arrays, mode: str, alt_stop: bool = True, prune: bool = True, start: np.ndarray | None = None):
+    def __init__(
+        self, a: Arrays, mode: str, alt_stop: bool = True, prune: bool = True, start: np.ndarray | None = None,
+        goal: Goal | None = None, problem: Problem | None = None, work: Work | None = None,
+        caches: Caches | None = None, cap: int = 1 << 12,
+    ):
         self.a = a
         self.mode = MODES[mode]
-        inst = a.instance
-        n_target = len(a.target_cells)
-        no_extra = a.n == n_target
-        alt = bool(alt_stop and no_extra and not a.has_seed and mode != "bfs")
-        cells = a.cells
-        bit_of = np.full(cells, -1, dtype=np.int64)
-        bit_of[a.target_cells] = np.arange(n_target) if n_target <= 64 else -1
-        xs = np.sort(a.target_cells)
-        x_rel = (xs - xs[0]).astype(np.int64)
-        slide = translation_distance(x_rel, len(x_rel), int(xs[0]), a.blocked, a.offs) if alt else np.zeros(1, np.int32)
-        rng = np.random.default_rng(0x7111)
-        zobrist = rng.integers(-(2**63), 2**63 - 1, size=(max(len(a.kind_glues), 1), cells), dtype=np.int64)
-        self.P = Problem(
-            a.blocked, a.offs, a.kind, a.fixed, a.stick, a.group_start, a.target_mask, a.target_cells, bit_of,
-            bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide, shape_key(x_rel, len(x_rel)),
-            a.has_seed, no_extra, alt, prune,
-        )
-        self.x_anchor_rel = x_rel
-        n = max(a.n, 1)
-        self.W = Work(
-            np.zeros(cells, np.int32), np.zeros(cells, np.int32), np.zeros(n, np.int64), np.zeros(n, np.int64),
-            np.zeros(n, np.uint8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(a.n, a.dtype),
-            np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
-            np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
-            np.zeros((3, max(n_target, 1)), np.uint64), np.zeros(3, np.int64), np.zeros(3, np.int64), np.zeros(3, np.int64),
-            np.zeros(n, np.uint8),
-        )
-        self.C = new_caches(16 if cells < 4096 else 18)
-        self.sc = np.zeros(8, dtype=np.int64)
-        self.sc[GOAL] = -1
-        self.sc[BEST_H] = 2**40
-        cap = 1 << 12
+        self.P = problem if problem is not None else make_problem(a, alt_stop and mode != "bfs", prune)
+        self.G = goal if goal is not None else empty_goal(GD, a.dtype)
+        self.W = work if work is not None else make_work(a)
+        self.C = caches if caches is not None else new_caches(16 if a.cells < 4096 else 18)
+        cap = max(16, 1 << (int(cap) - 1).bit_length())
         astar, heap = self.mode == ASTAR, self.mode != BFS
         self.D = Data(
             np.zeros((cap, a.n), a.dtype), np.zeros(cap, np.int32), np.zeros(cap, np.int8),
             np.zeros(cap if astar else 1, np.int32), np.zeros(cap if astar else 1, np.int32),
             np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.int64), np.zeros(cap if heap else 8, np.int64),
         )
-        root = (a.initial_state() if start is None else np.asarray(start, dtype=a.dtype)).copy()
-        canonicalize(root, a.group_start)
+        self.sc = np.zeros(8, dtype=np.int64)
+        self.reset(start)
+
+    def reset(self, start: np.ndarray | None = None, goal: Goal | None = None) -> None:
+        """Forget every node and start again from ``start`` (the arrays are kept)."""
+        if goal is not None:
+            self.G = goal
+        self.D.table[:] = 0
+        self.sc[:] = 0
+        self.sc[GOAL] = -1
+        self.sc[BEST_H] = 2**40
+        self.sc[BEST_NODE] = 0
+        root = (self.a.initial_state() if start is None else np.asarray(start, dtype=self.a.dtype)).copy()
+        canonicalize(root, self.a.group_start)
         self.root = root
 
     # -- memory -------------------------------------------------------------------
     def megabytes(self) -> float:
         arrays = sum(x.nbytes for x in self.D) + sum(x.nbytes for x in self.W) + sum(x.nbytes for x in self.C)
-        return arrays / 2**20
+        return (arrays + goal_bytes(self.G)) / 2**20
 
     def bytes_per_node(self) -> float:
         """Bytes held per stored node at the current load (tables included)."""
@@ -314,25 +356,38 @@ class Search:
         D.table[slot] = slot_value(hsh, 0)
         self.sc[NODES] = 1
         self.sc[BEST_H] = h
+        self.sc[BEST_NODE] = 0
         if self.mode != BFS:
             self.sc[HEAPSIZE] = heap_push(D.heap, 0, _key(self.mode, 0, h, aux, 0))
 
-    def run(self, limits: "Limits", phase: str = "") -> Outcome:
-        """Search until a plan is found, the space is exhausted or a limit hits."""
+    def start(self) -> Outcome | None:
+        """Evaluate and store the root; an Outcome if that already decides the search."""
         P, W = self.P, self.W
-        done, h, aux, term = evaluate_root(self.root, P, W, self.C)
+        done, h, aux, term = evaluate_root(self.root, P, self.G, W, self.C)
         if done:
+            self.sc[GOAL] = 0
+            self.sc[NODES] = 1
+            self.D.states[0] = self.root
+            self.D.flag[0] = OPEN
             return Outcome("solved", "", 1, 0, self.megabytes(), 0)
         if h == PRUNED:
             return Outcome("infeasible", "", 1, 0, self.megabytes(), None, 1)
         self._store_root(int(h), int(aux), bool(term))
         if term and self.mode != ASTAR:
             self.sc[GOAL] = 0
-            return self._outcome("solved", limits)
+            return Outcome("solved", self.path(0), 1, 0, self.megabytes(), int(h))
+        return None
+
+    def run(self, limits: "Limits", phase: str = "") -> Outcome:
+        """Search until a plan is found, the space is exhausted or a limit hits."""
+        first = self.start()
+        if first is not None:
+            limits.check(1, first.peak_mb)
+            return first
         budget = 256
         while True:
             t0 = time.perf_counter()
-            code = search_chunk(self.mode, P, W, self.D, self.sc, self.C, budget)
+            code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, budget)
             dt = time.perf_counter() - t0
             if code == FOUND:
                 return self._outcome("solved", limits)
@@ -353,6 +408,46 @@ class Search:
                 return self._outcome(status, limits)
             limits.report(int(self.sc[NODES]), self.frontier(), self.best_h(), phase)
 
+    def run_bounded(self, expansions: int) -> str:
+        """Expand at most ``expansions`` nodes (RRT expansions): solved, infeasible or budget.
+
+        Needs the root stored by :meth:`start`. The arrays are made large
+        enough beforehand, so no limit is consulted.
+        """
+        self.reserve(int(self.sc[NODES]) + 4 * expansions + 8)
+        code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, expansions)
+        if code == FOUND:
+            return "solved"
+        if code == EXHAUSTED:
+            return "infeasible"
+        return "budget"
+
+    def reserve(self, nodes: int) -> None:
+        """Grow the node arrays, heap and table so ``nodes`` nodes fit without a GROW."""
+        D = self.D
+        cap = D.states.shape[0]
+        while cap < nodes + 4:
+            cap *= 2
+        table = D.table.shape[0]
+        while 7 * table < 10 * (nodes + 4):
+            table *= 2
+        new = {}
+        if cap > D.states.shape[0]:
+            for name in ("states", "parent", "move", "g", "h", "flag", "heap"):
+                old = getattr(D, name)
+                if old.shape[0] == 1 or (name == "heap" and self.mode == BFS):
+                    continue
+                arr = np.zeros((cap,) + old.shape[1:], old.dtype)
+                arr[: old.shape[0]] = old
+                new[name] = arr
+        if table > D.table.shape[0]:
+            new["table"] = np.zeros(table, np.int64)
+        if new:
+            D = D._replace(**new)
+            if "table" in new:
+                table_rebuild(D.table, D.states, int(self.sc[NODES]), self.P.kind, self.P.zobrist)
+            self.D = D
+
     def frontier(self) -> int:
         if self.mode == BFS:
             return int(self.sc[NODES] - self.sc[HEAD])
@@ -361,6 +456,14 @@ class Search:
     def best_h(self) -> int | None:
         v = int(self.sc[BEST_H])
         return None if v >= 2**40 else v
+
+    def goal_node(self) -> int:
+        """The node a solved search ended at."""
+        return int(self.sc[GOAL])
+
+    def best_node(self) -> int:
+        """The stored node with the smallest heuristic value seen."""
+        return int(self.sc[BEST_NODE])
 
     def _outcome(self, status: str, limits: "Limits") -> Outcome:
         mb = self.megabytes()
@@ -377,11 +480,15 @@ class Search:
             out.append("NESW"[D.move[cur]])
             cur = int(D.parent[cur])
         moves = "".join(reversed(out))
-        if self.mode != BFS and D.flag[node] == TERMINAL:
+        if self.mode != BFS and D.flag[node] == TERMINAL and self.G.mode in (GD, CONFIG) and self.P.alt_stop:
             state = D.states[node]
             anchor = int(state.min())
             moves += "".join("NESW"[d] for d in slide_path(self.P.slide_dist, anchor, self.P.offs))
         return moves
+
+    def state(self, node: int) -> np.ndarray:
+        """The configuration of a stored node (internal tile order), without the final slide."""
+        return self.D.states[node].copy()
 
     def final_state(self) -> np.ndarray:
         return self.D.states[int(self.sc[GOAL])].copy()

@@ -1,0 +1,503 @@
+"""Goals other than "X assembled" for the compiled search, and their heuristics.
+
+One search loop serves every planner; what a search looks for is a
+:data:`Goal` (a namedtuple of arrays and integers, so numba compiles one
+specialisation for all of them):
+
+- ``GD``: the target assembled; h_GD with its pruning (heuristics.py).
+- ``STEP``: one step of incremental construction (paper, Sec. III-B): the
+  subassembly S gains one tile of a given kind at a given cell, h_MMP,
+  h_MMPT or h_DFP guides it, and a second subassembly, a wrong bond or an S
+  that can no longer slide into X is pruned. ``SLIDE`` steps move the
+  finished polyomino onto X.
+- ``CONFIG``: the target assembled, guided towards a given configuration R by
+  the Hausdorff cost-to-go of the RRT (paper, Sec. III-C).
+- ``EXACT``: exactly the configuration R (plan shortening), with the same
+  consistent Hausdorff bound, so A* finds the fewest steps.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+from numba.extending import overload
+
+from .heuristics import PRUNED, group_cells
+from .kernels import bond_labels, canonicalize, clear_occupancy, fill_occupancy
+
+GD, STEP, CONFIG, EXACT = 0, 1, 2, 3
+MMP, MMPT, DFP, SLIDE = 0, 1, 2, 3
+#: Heuristic values above this are compressed so heap keys keep their order.
+H_SOFT_CAP = 30000
+INF = np.int64(1 << 40)
+
+Goal = namedtuple(
+    "Goal",
+    "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
+    "d_area thresh weight dfp dmaps dkeys cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap",
+)
+
+#: The same fields as a distinct type: searches for "X assembled" on h_GD get
+#: their own compiled loop, free of the other goals' code.
+GoalGD = namedtuple("GoalGD", Goal._fields)
+
+
+def is_gd_goal(goal) -> bool:
+    """True for a :data:`GoalGD`; a compile-time constant inside kernels."""
+    return isinstance(goal, GoalGD)
+
+
+@overload(is_gd_goal)
+def _is_gd_goal(goal):
+    answer = getattr(goal, "instance_class", None) is GoalGD
+
+    def impl(goal):
+        return answer
+
+    return impl
+
+
+def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> Goal:
+    """A goal with placeholder arrays (typed like real ones) for searches that need none.
+
+    Mode GD gives a :data:`GoalGD`.
+    """
+    i32 = np.zeros(1, np.int32)
+    return (GoalGD if mode == GD else Goal)(
+        mode, MMP, 0, 0, 0, 0, 0, 0, np.zeros(1, np.int64), np.zeros(1, np.int64), i32, i32,
+        i32, 0, 0, i32, np.zeros((1, 1), np.int16), np.full(1, -1, np.int64),
+        np.zeros(1, dtype), np.zeros((1, 1), np.int16), np.zeros((1, 1), np.int16),
+        np.zeros(1, np.int32), np.zeros(1, np.int32), fcap,
+    )
+
+
+def goal_bytes(goal: Goal) -> int:
+    return sum(x.nbytes for x in goal if isinstance(x, np.ndarray))
+
+
+# -- distances -----------------------------------------------------------------------
+
+
+@njit(cache=True)
+def distance_row(dmaps, dkeys, blocked, offs, x, queue):
+    """Row of ``dmaps`` holding shortest-path distances from cell ``x``.
+
+    ``x`` counts as open even when it is a wall (the paper's MMP treats the
+    destination so). Rows form a direct-mapped cache keyed by ``x``: a miss
+    runs one breadth-first search over the board. Distances saturate at
+    32767, which keeps them lower bounds.
+    """
+    slots = dkeys.shape[0]
+    s = x & (slots - 1)
+    if dkeys[s] == x:
+        return s
+    row = dmaps[s]
+    for c in range(row.shape[0]):
+        row[c] = -1
+    n = blocked.shape[0]
+    row[x] = 0
+    queue[0] = x
+    head = 0
+    tail = 1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        dc = min(np.int64(row[c]) + 1, 32767)
+        for d in range(4):
+            m = c + offs[d]
+            if 0 <= m < n and row[m] < 0 and not blocked[m]:
+                row[m] = dc
+                queue[tail] = m
+                tail += 1
+    dkeys[s] = x
+    return s
+
+
+@njit(cache=True)
+def distance_with_walls(dist, blocked, offs):
+    """Give each wall cell next to an open cell 1 + its nearest open neighbour's distance.
+
+    Destinations of incremental steps may lie on walls (paper, Sec. III-B.1).
+    """
+    n = blocked.shape[0]
+    out = dist.copy()
+    for c in range(n):
+        if not blocked[c]:
+            continue
+        best = -1
+        for d in range(4):
+            m = c + offs[d]
+            if 0 <= m < n and not blocked[m] and dist[m] >= 0 and (best < 0 or dist[m] < best):
+                best = dist[m]
+        out[c] = best + 1 if best >= 0 else -1
+    return out
+
+
+@njit(cache=True, inline="always")
+def h_mmp(d, t, x, pw):
+    """h_MMP = ceil((d - d1) / 2) + d1 (paper, Sec. III-B.1)."""
+    dx = abs(t % pw - x % pw)
+    dy = abs(t // pw - x // pw)
+    d1 = dx + dy
+    return (d - d1 + 1) // 2 + d1
+
+
+@njit(cache=True, inline="always")
+def needs_row(hmode, d_area, thresh, x):
+    """True if the step heuristic may need the distance map from destination ``x``."""
+    if hmode == DFP:
+        return False
+    if hmode == MMPT:
+        return 0 <= d_area[x] <= thresh
+    return True
+
+
+@njit(cache=True, inline="always")
+def tile_h(t, x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw):
+    """The step heuristic for the tile at cell ``t`` and destination ``x`` (h_MMP, h_MMPT, h_DFP).
+
+    ``row`` is the row of ``dmaps`` with distances from ``x`` (see needs_row).
+    Plain arrays only: this runs for every candidate tile of every node.
+    """
+    if hmode == DFP:
+        d = dfp[t]
+        if d < 0:
+            return INF
+        return np.int64(d)
+    if hmode == MMPT:
+        da_t = d_area[t]
+        da_x = d_area[x]
+        if da_t < 0 or da_x < 0:
+            return INF
+        far = max(da_t, da_x)
+        if far > thresh:
+            v = np.int64(weight) * far
+            if v >= H_SOFT_CAP:
+                v = H_SOFT_CAP + min(np.int64(far), 2000)
+            return v
+    d = dmaps[row, t]
+    if d < 0:
+        return INF
+    return h_mmp(np.int64(d), t, x, pw)
+
+
+# -- incremental steps ------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _kind_at(pos, kind, cell):
+    for i in range(pos.shape[0]):
+        if pos[i] == cell:
+            return kind[i]
+    return -1
+
+
+@njit(cache=True)
+def is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
+    """True if the polyomino in ``pcells[lo:lo+size]`` is the next prefix, kinds included."""
+    anchor = pcells[lo]
+    for k in range(size):
+        c = pcells[lo + k]
+        if c - anchor != next_rel[k] or _kind_at(pos, kind, c) != next_kinds[k]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def evaluate_step(pos, labels, count, P, G, W):
+    """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
+
+    The subassembly S (``G.m`` tiles; with a seed, the seed's polyomino) must
+    stay the only polyomino of more than one tile and may grow only into the
+    next prefix of the building order, which ends the step (terminal). h is
+    the smallest step heuristic over the tiles of the needed kind outside S.
+    Without a seed, S and the grown polyomino must still be able to slide
+    into their place in X.
+    """
+    psize = W.psize
+    pstart = W.pstart
+    pcells = W.pcells
+    group_cells(pos, labels, count, psize, pstart, pcells)
+    m = G.m
+    hmode = G.hmode
+    seeded = P.has_seed
+    s = -1
+    if seeded:
+        s = labels[0]  # the seed sorts first among the tiles
+        for p in range(count):
+            if p != s and psize[p] > 1:
+                return PRUNED, 0, False
+    else:
+        for p in range(count):
+            if psize[p] > 1:
+                if s >= 0:
+                    return PRUNED, 0, False
+                s = p
+    dfp = G.dfp
+    d_area = G.d_area
+    thresh = G.thresh
+    weight = G.weight
+    dmaps = G.dmaps
+    pw = P.offs[2]
+    best = INF
+    if s >= 0:
+        size = psize[s]
+        lo = pstart[s]
+        anchor = pcells[lo]
+        if size == m + 1 and hmode != SLIDE:
+            if not is_prefix_shape(pos, P.kind, pcells, lo, size, G.next_rel, G.next_kinds):
+                return PRUNED, 0, False
+            if not seeded and G.next_reach[anchor] < 0:
+                return PRUNED, 0, False
+            return 0, 0, True
+        if size != m:
+            return PRUNED, 0, False
+        if hmode == SLIDE:
+            left = G.next_reach[anchor]
+            if left < 0:
+                return PRUNED, 0, False
+            return left, 0, left == 0
+        if not seeded and m > 1 and G.sub_reach[anchor] < 0:
+            return PRUNED, 0, False
+        x = anchor + G.dest_off
+        row = -1
+        if needs_row(hmode, d_area, thresh, x):
+            row = distance_row(dmaps, G.dkeys, P.blocked, P.offs, x, W.queue)
+        for i in range(G.need_lo, G.need_hi):
+            if labels[i] != s:
+                v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                if v < best:
+                    best = v
+    else:
+        if m > 1:
+            return PRUNED, 0, False
+        # the first step: any two free tiles of the two kinds may pair up
+        for i in range(G.first_lo, G.first_hi):
+            x = pos[i] + G.dest_off
+            row = -1
+            if needs_row(hmode, d_area, thresh, x):
+                row = distance_row(dmaps, G.dkeys, P.blocked, P.offs, x, W.queue)
+            for j in range(G.need_lo, G.need_hi):
+                if j != i:
+                    v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                    if v < best:
+                        best = v
+    if best >= INF:
+        return PRUNED, 0, False
+    return best, 0, False
+
+
+@njit(cache=True)
+def catching_cells(pos, labels, s, kind, need, stick, offs, blocked, x, out):
+    """Mark in ``out`` the cells where a tile of kind ``need`` would bond to polyomino ``s``.
+
+    ``x`` (the destination) stays unmarked; the polyomino's own cells are marked
+    too (DFP, paper Sec. III-B.3).
+    """
+    for i in range(pos.shape[0]):
+        if labels[i] != s:
+            continue
+        out[pos[i]] = 1
+        for d in range(4):
+            y = pos[i] + offs[d]
+            if y != x and not blocked[y] and stick[d, kind[i], need]:
+                out[y] = 1
+
+
+# -- configurations (RRT and shortening) ---------------------------------------------------
+
+
+@njit(cache=True)
+def config_tables(state, kind, group_start, nkinds, blocked, offs, fixed, has_seed, stick, cfg_dist, cfg_kmin,
+                  cfg_occ, cfg_label, occ, labels, stack, queue):
+    """Fill the distance maps and occupancy of configuration ``state`` (canonical).
+
+    ``cfg_dist[j]`` holds distances from tile j's cell, ``cfg_kmin[k]`` the
+    smallest distance to any tile of kind k, ``cfg_occ`` kind + 1 per cell and
+    ``cfg_label`` the polyomino per cell.
+    """
+    n = state.shape[0]
+    cells = blocked.shape[0]
+    for j in range(n):
+        row = cfg_dist[j]
+        for c in range(cells):
+            row[c] = -1
+        row[state[j]] = 0
+        queue[0] = state[j]
+        head = 0
+        tail = 1
+        while head < tail:
+            c = queue[head]
+            head += 1
+            dc = min(np.int64(row[c]) + 1, 32767)
+            for d in range(4):
+                m = c + offs[d]
+                if row[m] < 0 and not blocked[m]:
+                    row[m] = dc
+                    queue[tail] = m
+                    tail += 1
+    for k in range(nkinds):
+        for c in range(cells):
+            cfg_kmin[k, c] = -1
+    for j in range(n):
+        k = kind[j]
+        for c in range(cells):
+            v = cfg_dist[j, c]
+            if v >= 0 and (cfg_kmin[k, c] < 0 or v < cfg_kmin[k, c]):
+                cfg_kmin[k, c] = v
+    fill_occupancy(state, occ)
+    bond_labels(state, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+    clear_occupancy(state, occ)
+    for c in range(cells):
+        cfg_occ[c] = 0
+        cfg_label[c] = -1
+    for j in range(n):
+        cfg_occ[state[j]] = kind[j] + 1
+        cfg_label[state[j]] = labels[j]
+
+
+@njit(cache=True)
+def hausdorff(pos, kind, group_start, cfg_kmin, cfg_dist, bound):
+    """Hausdorff distance between ``pos`` and a configuration R (paper, Sec. III-C).
+
+    Distances are shortest paths between tiles of one kind (``cfg_kmin`` and
+    ``cfg_dist`` from :func:`config_tables`). Stops early once the value
+    reaches ``bound`` (and returns a value >= bound then).
+    """
+    n = pos.shape[0]
+    worst = np.int64(0)
+    for i in range(n):
+        v = cfg_kmin[kind[i], pos[i]]
+        if v < 0:
+            return INF
+        if v > worst:
+            worst = np.int64(v)
+            if worst >= bound:
+                return worst
+    for g in range(group_start.shape[0] - 1):
+        lo = group_start[g]
+        hi = group_start[g + 1]
+        for j in range(lo, hi):
+            best = INF
+            for i in range(lo, hi):
+                v = cfg_dist[j, pos[i]]
+                if v >= 0 and v < best:
+                    best = np.int64(v)
+                    if best <= worst:
+                        break
+            if best > worst:
+                worst = best
+                if worst >= bound:
+                    return worst
+    return worst
+
+
+@njit(cache=True)
+def polyominoes_fit(pos, kind, count, psize, pstart, pcells, cfg_state, cfg_label, cfg_occ):
+    """True if every polyomino of two or more tiles sits, kinds included, inside one of R's.
+
+    ``psize``/``pstart``/``pcells`` hold the polyominoes (heuristics.group_cells).
+    """
+    cells = cfg_occ.shape[0]
+    for p in range(count):
+        size = psize[p]
+        if size < 2:
+            continue
+        lo = pstart[p]
+        a = pcells[lo]
+        ka = _kind_at(pos, kind, a)
+        found = False
+        for j in range(cfg_state.shape[0]):
+            if kind[j] != ka:
+                continue
+            off = np.int64(cfg_state[j]) - a
+            lab = cfg_label[cfg_state[j]]
+            ok = True
+            for k in range(1, size):
+                c = pcells[lo + k]
+                y = c + off
+                if y < 0 or y >= cells or cfg_label[y] != lab or cfg_occ[y] != _kind_at(pos, kind, c) + 1:
+                    ok = False
+                    break
+            if ok:
+                found = True
+                break
+        if not found:
+            return False
+    return True
+
+
+@njit(cache=True)
+def same_state(pos, other):
+    for k in range(pos.shape[0]):
+        if pos[k] != other[k]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def evaluate_config(pos, labels, count, P, G, W):
+    """``(h, aux, terminal)`` towards configuration R: Hausdorff cost-to-go, or PRUNED.
+
+    A polyomino that is not part of one of R's can never become R (bonds are
+    permanent), so such configurations are pruned. In EXACT mode, reaching R
+    is terminal.
+    """
+    if count < pos.shape[0]:
+        group_cells(pos, labels, count, W.psize, W.pstart, W.pcells)
+        if not polyominoes_fit(pos, P.kind, count, W.psize, W.pstart, W.pcells, G.cfg_state, G.cfg_label, G.cfg_occ):
+            return PRUNED, 0, False
+    h = hausdorff(pos, P.kind, P.group_start, G.cfg_kmin, G.cfg_dist, INF)
+    if h >= INF:
+        return PRUNED, 0, False
+    if G.mode == EXACT and h == 0 and same_state(pos, G.cfg_state):
+        return 0, 0, True
+    return h, 0, False
+
+
+@njit(cache=True)
+def nearest_state(states, count, kind, fixed, has_seed, stick, offs, group_start, cfg_state, cfg_dist, cfg_kmin,
+                  cfg_occ, cfg_label, occ, labels, stack, psize, pstart, pcells):
+    """Index and Hausdorff distance of the stored configuration nearest to R (RRT).
+
+    Configurations with a polyomino that does not fit one of R's are at
+    infinite distance; returns (-1, INF) when all are.
+    """
+    best = INF
+    arg = -1
+    for r in range(count):
+        pos = states[r]
+        h = hausdorff(pos, kind, group_start, cfg_kmin, cfg_dist, best)
+        if h >= best:
+            continue
+        fill_occupancy(pos, occ)
+        c = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+        clear_occupancy(pos, occ)
+        if c < pos.shape[0]:
+            group_cells(pos, labels, c, psize, pstart, pcells)
+            if not polyominoes_fit(pos, kind, c, psize, pstart, pcells, cfg_state, cfg_label, cfg_occ):
+                continue
+        best = h
+        arg = r
+    return arg, best
+
+
+@njit(cache=True)
+def random_state(out, free_cells, movable, group_start, pick):
+    """Put the movable tiles of ``out`` on distinct random cells and canonicalise.
+
+    ``pick`` holds random integers; ``free_cells`` the cells tiles may take.
+    """
+    m = free_cells.shape[0]
+    tmp = free_cells.copy()
+    k = 0
+    for i in range(out.shape[0]):
+        if not movable[i]:
+            continue
+        j = k + pick[k] % (m - k)
+        tmp[k], tmp[j] = tmp[j], tmp[k]
+        out[i] = tmp[k]
+        k += 1
+    canonicalize(out, group_start)
