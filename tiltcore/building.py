@@ -1,0 +1,289 @@
+"""Building orders for incremental construction (paper, Sec. III-B.4).
+
+A *tiling* gives every cell of the target X a tile kind, using no kind more
+often than there are tiles of it, such that all tiles of X bond into one
+polyomino. A *deconstruction order* removes the tiles one at a time such
+that each removal leaves a glue-connected rest and the removed tile has a
+path out of X's enclosing rectangle that neither tiles nor glues which
+would catch it block; its reverse is a candidate *building order*.
+
+Both are enumerated lazily. The constructible subsets of X (those from
+which the whole of X can still be built) are memoised as bit masks, so a
+planner can walk building orders prefix by prefix and, when a step fails,
+try the next cell for that prefix instead of the next whole order.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping, Sequence
+
+from .model import VECTORS, Cell, Glue, GlueRules, Instance
+
+Glues = tuple[Glue, Glue, Glue, Glue]
+#: Direction index (N, E, S, W) -> (dx, dy); opposite edge of each.
+STEPS: tuple[Cell, ...] = tuple(VECTORS.values())
+OPPOSITE = (2, 3, 0, 1)
+
+
+def _check_deadline(deadline: float | None) -> None:
+    if deadline is not None and time.monotonic() > deadline:
+        raise TimeoutError("building orders: out of time")
+
+
+def tilings(
+    cells: Sequence[Cell],
+    kinds: Sequence[Glues],
+    counts: Sequence[int],
+    rules: GlueRules,
+    fixed: Mapping[Cell, int] | None = None,
+    prefer: Callable[[Cell], Sequence[int]] | None = None,
+    deadline: float | None = None,
+) -> Iterator[dict[Cell, int]]:
+    """Every assignment ``cell -> kind index`` of X whose tiles all bond, one at a time.
+
+    ``counts[k]`` tiles of kind ``kinds[k]`` are available; ``fixed`` presets
+    cells (the seed's). ``prefer(cell)`` orders the kinds tried for a cell.
+    Raises TimeoutError past ``deadline`` (``time.monotonic()`` seconds), so a
+    caller can tell an exhausted enumeration from an interrupted one.
+    """
+    cells = list(cells)
+    n = len(cells)
+    fixed = dict(fixed or {})
+    index = {c: i for i, c in enumerate(cells)}
+    nk = len(kinds)
+    # stick[a][b][d]: kind a with kind b as its neighbour in direction d bonds
+    stick = [[[rules.sticks(kinds[a][d], kinds[b][OPPOSITE[d]]) for d in range(4)] for b in range(nk)] for a in range(nk)]
+    nbrs = [[(index.get((x + dx, y + dy)), d) for d, (dx, dy) in enumerate(STEPS)] for x, y in cells]
+    nbrs = [[(j, d) for j, d in row if j is not None] for row in nbrs]
+    root = index[next(iter(fixed))] if fixed else 0
+    order = [root]
+    seen = {root}
+    for i in order:  # breadth-first from the root, so each cell touches an earlier one
+        for j, _ in nbrs[i]:
+            if j not in seen:
+                seen.add(j)
+                order.append(j)
+    if len(order) != n:
+        return  # X is not connected: no polyomino covers it
+    left = list(counts)
+    assign = [-1] * n
+    for c, k in fixed.items():
+        assign[index[c]] = k
+        left[k] -= 1
+    if any(v < 0 for v in left):
+        return
+    options = [list(prefer(c)) if prefer else list(range(nk)) for c in cells]
+
+    def possible() -> bool:
+        """Could the unassigned cells still join everything into one polyomino?"""
+        start = order[0]
+        reach = {start}
+        todo = [start]
+        while todo:
+            i = todo.pop()
+            for j, d in nbrs[i]:
+                if j in reach:
+                    continue
+                a, b = assign[i], assign[j]
+                if a < 0 or b < 0 or stick[a][b][d]:
+                    reach.add(j)
+                    todo.append(j)
+        return len(reach) == n
+
+    def place(depth: int) -> Iterator[dict[Cell, int]]:
+        _check_deadline(deadline)
+        if depth == n:
+            yield {cells[i]: assign[i] for i in range(n)}
+            return
+        i = order[depth]
+        if assign[i] >= 0:  # preset
+            if possible():
+                yield from place(depth + 1)
+            return
+        for k in options[i]:
+            if left[k] <= 0:
+                continue
+            assign[i] = k
+            left[k] -= 1
+            if possible():
+                yield from place(depth + 1)
+            left[k] += 1
+            assign[i] = -1
+
+    if n == 1 or possible():
+        yield from place(0)
+
+
+class BuildingOrders:
+    """The building orders of one tiling (Sec. III-B.4), explored lazily.
+
+    ``tiling`` maps each cell of X to its tile's glues. With ``seed`` (a cell)
+    the seed is built first and never removed before the rest; ``walls``
+    (a predicate on cells) then also blocks escape paths, as the seed fixes
+    where on the board the polyomino grows. Subsets of X are bit masks over
+    :attr:`cells`.
+    """
+
+    def __init__(
+        self,
+        tiling: Mapping[Cell, Glues],
+        rules: GlueRules,
+        seed: Cell | None = None,
+        walls: Callable[[Cell], bool] | None = None,
+        deadline: float | None = None,
+    ):
+        self.cells: list[Cell] = sorted(tiling)
+        self.index = {c: i for i, c in enumerate(self.cells)}
+        self.glues = [tiling[c] for c in self.cells]
+        self.rules = rules
+        self.seed = self.index[seed] if seed is not None else None
+        self.walls = walls
+        self.deadline = deadline
+        n = len(self.cells)
+        self.full = (1 << n) - 1
+        self.bonded = [0] * n  # bit mask of the neighbours each tile bonds with
+        for i, (x, y) in enumerate(self.cells):
+            for d, (dx, dy) in enumerate(STEPS):
+                j = self.index.get((x + dx, y + dy))
+                if j is not None and rules.sticks(self.glues[i][d], self.glues[j][OPPOSITE[d]]):
+                    self.bonded[i] |= 1 << j
+        xs = [c[0] for c in self.cells]
+        ys = [c[1] for c in self.cells]
+        self.box = (min(xs) - 1, min(ys) - 1, max(xs) + 1, max(ys) + 1)  # X's rectangle grown by one
+        self._completable: dict[int, bool] = {self.full: True}
+        self._removable: dict[tuple[int, int], bool] = {}
+
+    # -- the two conditions of a removal ----------------------------------------------
+    def connected(self, mask: int) -> bool:
+        """True if the tiles in ``mask`` form one glue-connected polyomino."""
+        if mask == 0:
+            return False
+        low = mask & -mask
+        reach = low
+        frontier = low
+        while frontier:
+            i = frontier.bit_length() - 1
+            frontier &= ~(1 << i)
+            new = self.bonded[i] & mask & ~reach
+            reach |= new
+            frontier |= new
+        return reach == mask
+
+    def escapes(self, rest: int, i: int) -> bool:
+        """True if tile ``i`` can leave the rectangle around X with the tiles ``rest`` in place.
+
+        Cells of the rest block the path, and so do cells next to a rest tile
+        whose facing glue would catch tile ``i`` (its start cell excepted).
+        """
+        taken = {self.cells[j] for j in range(len(self.cells)) if rest >> j & 1}
+        glue = self.glues[i]
+        catching = set()
+        for j in range(len(self.cells)):
+            if not rest >> j & 1:
+                continue
+            x, y = self.cells[j]
+            for d, (dx, dy) in enumerate(STEPS):
+                if self.rules.sticks(self.glues[j][d], glue[OPPOSITE[d]]):
+                    catching.add((x + dx, y + dy))
+        x0, y0, x1, y1 = self.box
+        start = self.cells[i]
+        seen = {start}
+        todo = [start]
+        while todo:
+            x, y = todo.pop()
+            for dx, dy in STEPS:
+                c = (x + dx, y + dy)
+                if c in seen or c in taken or c in catching or (self.walls is not None and self.walls(c)):
+                    continue
+                if not (x0 <= c[0] <= x1 and y0 <= c[1] <= y1):
+                    return True
+                seen.add(c)
+                todo.append(c)
+        return False
+
+    def removable(self, mask: int, i: int) -> bool:
+        """Can tile ``i`` be the next one removed from the tiles in ``mask``?"""
+        key = (mask, i)
+        hit = self._removable.get(key)
+        if hit is None:
+            rest = mask & ~(1 << i)
+            if rest == 0:
+                hit = self.seed is None or self.seed == i
+            elif self.seed == i:
+                hit = False
+            else:
+                hit = self.connected(rest) and self.escapes(rest, i)
+            self._removable[key] = hit
+        return hit
+
+    # -- building orders ------------------------------------------------------------------
+    def completable(self, mask: int) -> bool:
+        """True if X can be built up from the tiles in ``mask`` (X deconstructs down to them)."""
+        hit = self._completable.get(mask)
+        if hit is None:
+            _check_deadline(self.deadline)
+            hit = any(self.completable(mask | 1 << i) for i in self._grow(mask))
+            self._completable[mask] = hit
+        return hit
+
+    def _grow(self, mask: int) -> list[int]:
+        """Cells whose addition to ``mask`` is a valid reverse removal."""
+        out = []
+        touching = 0
+        for j in range(len(self.cells)):
+            if mask >> j & 1:
+                touching |= self.bonded[j]
+        for i in range(len(self.cells)):
+            if not touching >> i & 1 or mask >> i & 1:
+                continue
+            if self.removable(mask | 1 << i, i):
+                out.append(i)
+        return out
+
+    def starts(self) -> list[int]:
+        """Cells a building order can begin with (the seed when there is one)."""
+        first = [self.seed] if self.seed is not None else range(len(self.cells))
+        return [i for i in first if self.removable(1 << i, i) and self.completable(1 << i)]
+
+    def extensions(self, mask: int) -> list[int]:
+        """Cells that may come next after the tiles in ``mask`` on some building order."""
+        return [i for i in self._grow(mask) if self.completable(mask | 1 << i)]
+
+    def orders(self) -> Iterator[list[Cell]]:
+        """Every building order of the tiling, as lists of cells, lazily."""
+
+        def walk(mask: int, prefix: list[int]) -> Iterator[list[Cell]]:
+            if mask == self.full:
+                yield [self.cells[i] for i in prefix]
+                return
+            for i in self.extensions(mask):
+                yield from walk(mask | 1 << i, prefix + [i])
+
+        for s in self.starts():
+            yield from walk(1 << s, [s])
+
+
+def instance_kinds(instance: Instance) -> tuple[list[tuple[Glues, bool]], list[int]]:
+    """The tile kinds of an instance (glues, fixed) and how many tiles each has."""
+    count = Counter(t.kind for t in instance.tiles)
+    kinds = sorted(count, key=lambda k: (not k[1], tuple("" if g is None else g for g in k[0])))
+    return kinds, [count[k] for k in kinds]
+
+
+def building_orders(instance: Instance, deadline: float | None = None) -> Iterator[tuple[dict[Cell, Glues], list[Cell]]]:
+    """Candidate building orders of an instance's target: ``(tiling, order)`` pairs, lazily.
+
+    Tilings use the instance's tiles (the seed on its own cell); for each
+    tiling its building orders follow, then the next tiling's.
+    """
+    kinds, counts = instance_kinds(instance)
+    seed = instance.seed
+    fixed = {seed.cell: kinds.index(seed.kind)} if seed else None
+    walls = (lambda c: not instance.board.is_open(*c)) if seed else None
+    for tiling in tilings(instance.target, [k[0] for k in kinds], counts, instance.glue_rules, fixed, deadline=deadline):
+        glues = {c: kinds[k][0] for c, k in tiling.items()}
+        orders = BuildingOrders(glues, instance.glue_rules, seed.cell if seed else None, walls, deadline)
+        for order in orders.orders():
+            yield glues, order
