@@ -1,0 +1,214 @@
+"""Plan shortening: shorter step sequences through the same configurations.
+
+A plan passes through configurations c_0 .. c_L. Three rewrites keep its
+end and only ever shorten it:
+
+1. cut at the first configuration that is assembled, and cut every loop
+   (a configuration met twice; a step that moves nothing is the shortest
+   loop);
+2. for windows c_i .. c_j, an A* search for c_j itself (goal EXACT of the
+   engine, guided by the Hausdorff bound, which never overestimates) that
+   only accepts plans shorter than j - i; single-polyomino slides, detours
+   and oscillations become shortest paths;
+3. from configurations near the end, an A* search on h_GD for *any*
+   assembled configuration, again only if shorter than what is left.
+
+Every rewrite is replayed by the caller's verification; this module never
+returns a plan that does not end assembled when the input did.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..engine import goals as Gl
+from ..engine.arrays import Arrays, compile_instance
+from ..engine.kernels import replay_states
+from ..engine.search import Search, make_problem, make_work, new_caches
+from ..model import DIRECTIONS, Instance
+from ..sim import verify
+from .base import Limits
+
+if TYPE_CHECKING:
+    from .base import Result
+
+#: Window lengths tried, in this order.
+WINDOWS = (8, 16, 32, 64, 128)
+#: Nodes one window search may store.
+WINDOW_NODES = 20_000
+
+
+class Shortener:
+    """Rewrites plans of one instance (see module docstring)."""
+
+    def __init__(self, instance: Instance, a: Arrays | None = None, window_nodes: int = WINDOW_NODES):
+        self.a = a or compile_instance(instance)
+        a = self.a
+        self.window_nodes = window_nodes
+        self.P = make_problem(a, alt_stop=False, prune=True)
+        self.W = make_work(a)
+        self.C = new_caches(12)
+        n, cells, nk = a.n, a.cells, max(len(a.kind_glues), 1)
+        self.goal = Gl.empty_goal(Gl.EXACT, a.dtype)._replace(
+            cfg_state=np.zeros(n, a.dtype), cfg_dist=np.zeros((n, cells), np.int16),
+            cfg_kmin=np.zeros((nk, cells), np.int16), cfg_occ=np.zeros(cells, np.int32),
+            cfg_label=np.zeros(cells, np.int32),
+        )
+        self.exact = Search(a, "astar", problem=self.P, work=self.W, caches=self.C, goal=self.goal, cap=1024)
+        self.gd_problem = make_problem(a, alt_stop=True, prune=True)
+        self.finish: Search | None = None
+        self.scratch = a.scratch()
+        self.searches = 0
+
+    # -- configurations along a plan ----------------------------------------------------------
+    def states(self, moves: str) -> tuple[np.ndarray, int]:
+        """Canonical configurations c_0..c_L of a plan and the first assembled index (-1: none)."""
+        a, s = self.a, self.scratch
+        idx = np.array([DIRECTIONS.index(m) for m in moves], np.int64)
+        out = np.zeros((len(moves) + 1, a.n), a.dtype)
+        first = replay_states(
+            a.initial_state(), idx, a.kind, a.fixed, a.has_seed, a.stick, a.blocked, a.offs, a.group_start,
+            a.target_mask, len(a.target_cells), s.occ, s.labels, s.blocked_poly, s.stack, s.sizes, out,
+        )
+        return out, int(first)
+
+    def cut_loops(self, moves: str) -> str:
+        """Drop everything after the first assembled configuration and every loop."""
+        states, first = self.states(moves)
+        if first >= 0:
+            states = states[: first + 1]
+            moves = moves[:first]
+        last = {}
+        for k in range(len(states)):
+            last[states[k].tobytes()] = k
+        out = []
+        k = 0
+        while k < len(moves):
+            j = last[states[k].tobytes()]
+            if j > k:
+                k = j
+                continue
+            out.append(moves[k])
+            k += 1
+        return "".join(out)
+
+    # -- searches -----------------------------------------------------------------------------
+    def between(self, start: np.ndarray, end: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
+        """The fewest steps from ``start`` to exactly ``end`` if fewer than ``shorter_than``."""
+        a, g, s = self.a, self.goal, self.scratch
+        g.cfg_state[:] = end
+        Gl.config_tables(
+            g.cfg_state, a.kind, a.group_start, len(a.kind_glues), a.blocked, a.offs, a.fixed, a.has_seed, a.stick,
+            g.cfg_dist, g.cfg_kmin, g.cfg_occ, g.cfg_label, s.occ, s.labels, s.stack, self.W.queue,
+        )
+        return self._run(self.exact, start, g._replace(fcap=shorter_than), limits)
+
+    def to_target(self, start: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
+        """The fewest steps from ``start`` to X assembled if fewer than ``shorter_than`` (A* on h_GD)."""
+        if self.finish is None:
+            self.finish = Search(self.a, "astar", problem=self.gd_problem, work=self.W, caches=self.C, cap=1024)
+        # a Goal (not a GoalGD) in GD mode: h_GD, with the length cap of A*
+        goal = Gl.Goal(*Gl.empty_goal(Gl.GD, self.a.dtype))._replace(fcap=shorter_than)
+        return self._run(self.finish, start, goal, limits)
+
+    def _run(self, search: Search, start: np.ndarray, goal: Gl.Goal, limits: Limits) -> str | None:
+        search.reset(start, goal)
+        sub = limits.sub(limits.remaining())
+        sub.max_nodes = self.window_nodes
+        out = search.run(sub)
+        self.searches += 1
+        if out.status == "solved" and len(out.moves) < goal.fcap:
+            return out.moves
+        return None
+
+    # -- the passes -----------------------------------------------------------------------------
+    def windows(self, moves: str, w: int, limits: Limits) -> str:
+        """One pass of window searches of length ``w`` over the plan."""
+        states, _ = self.states(moves)
+        out = []
+        i = 0
+        L = len(moves)
+        while i < L:
+            if limits.check() is not None:
+                return "".join(out) + moves[i:]
+            j = min(i + w, L)
+            if j - i < 2:
+                out.append(moves[i:j])
+                i = j
+                continue
+            better = self.between(states[i], states[j], j - i, limits)
+            if better is not None:
+                out.append(better)
+                i = j
+            else:
+                step = max(1, w // 2)
+                out.append(moves[i : i + step])
+                i += step
+        return "".join(out)
+
+    def tail(self, moves: str, limits: Limits) -> str:
+        """Replace the end of the plan by a shortest finish from a configuration before it."""
+        states, _ = self.states(moves)
+        L = len(moves)
+        best = moves
+        for back in (8, 16, 32, 64, 128, 256):
+            if back > L or limits.check() is not None:
+                break
+            i = L - back
+            finish = self.to_target(states[i], back, limits)
+            if finish is not None:
+                best = moves[:i] + finish
+        return best
+
+    def shorten(self, moves: str, limits: Limits) -> str:
+        """A plan no longer than ``moves`` reaching X (see module docstring)."""
+        moves = self.cut_loops(moves)
+        for w in WINDOWS:
+            if limits.check() is not None or w > 2 * len(moves):
+                break
+            moves = self.cut_loops(self.windows(moves, w, limits))
+        if limits.check() is None:
+            moves = self.tail(moves, limits)
+        return moves
+
+
+def shorten(instance: Instance, moves: str, limits: Limits) -> str:
+    """A plan for ``instance`` no longer than ``moves`` (which must assemble X), within ``limits``."""
+    return Shortener(instance).shorten(moves, limits)
+
+
+def maybe_shorten(
+    instance: Instance, result: "Result", limits: Limits, options: dict, default: bool = False, share: float = 0.25,
+) -> None:
+    """Shorten a solved result in place when ``options["shorten"]`` (else ``default``) asks for it.
+
+    Takes at most ``share`` of the run's time limit (everything left when
+    there is none), never past the deadline, and records ``length_before`` and
+    ``length_after`` in ``result.extra``. A rewrite that would not verify is
+    dropped (it never should).
+    """
+    want = options.get("shorten")
+    if want is None:
+        want = default
+    if not want or result.status != "solved" or not result.moves:
+        return
+    left = limits.remaining()
+    total = limits.deadline - limits.start
+    budget = left if not math.isfinite(total) else min(left - 0.02 * total, max(0.5, share * total))
+    before = len(result.moves)
+    result.extra["length_before"] = before
+    result.extra["length_after"] = before
+    if budget < 0.05:
+        return
+    t0 = time.perf_counter()
+    sub = limits.sub(budget)
+    sub.max_nodes = None
+    moves = shorten(instance, result.moves, sub)
+    if len(moves) < before and verify(instance, moves):
+        result.moves = moves
+        result.extra["length_after"] = len(moves)
+    result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)
