@@ -1,0 +1,76 @@
+"""``auto``: a portfolio of planners chosen from the instance, sharing one time limit.
+
+Which planners run, in which order and with which share of the time depends
+on what the instance is (measured on the paper's instance sets, see
+bench/results/planners.md): with a fixed seed, DFP solves almost everything
+in milliseconds; without one, MMPT does best. A short GGD run comes early
+because it solves the small cases incremental construction cannot (tiles
+that must join two at a time). The last planner is always a complete
+search with all the time left, so an instance can also be proved
+infeasible. The first verified plan wins and, time permitting, is shortened.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from ..model import Instance
+from ..sim import verify
+from .base import REGISTRY, Limits, PlannerError, Result, register
+from .shorten import maybe_shorten
+
+#: Seconds assumed for sharing out time when the caller gave no deadline.
+NOMINAL = 60.0
+
+
+def schedule(instance: Instance) -> list[tuple[str, float]]:
+    """``(planner, share of the time left)`` in the order they run; the last one gets the rest."""
+    seeds = sum(t.fixed for t in instance.tiles)
+    single = len(instance.target) == 1
+    if single:
+        return [("bfs", 1.0)]
+    if seeds == 1:
+        return [("dfp", 0.4), ("ggd", 0.1), ("mmpt", 0.35), ("ggd", 1.0)]
+    if seeds > 1:
+        return [("ggd", 1.0)]
+    return [("mmpt", 0.5), ("ggd", 0.15), ("rrt", 0.2), ("ggd", 1.0)]
+
+
+@register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
+def auto(instance: Instance, limits: Limits, options: dict) -> Result:
+    plan = schedule(instance)
+    tried = []
+    nodes = 0
+    peak = 0.0
+    last = "timeout"
+    for k, (name, share) in enumerate(plan):
+        left = limits.remaining()
+        if left <= 0:
+            break
+        final = k == len(plan) - 1
+        budget = left if final else share * (left if math.isfinite(left) else NOMINAL)
+        sub = limits.sub(budget)
+        sub.start = limits.start
+        t0 = time.perf_counter()
+        try:
+            result = REGISTRY[name].fn(instance, sub, dict(options))
+        except PlannerError:
+            continue
+        seconds = time.perf_counter() - t0
+        nodes += result.nodes
+        peak = max(peak, result.peak_mb, sub.peak_mb)
+        tried.append({"planner": name, "status": result.status, "seconds": round(seconds, 3)})
+        if result.status == "solved" and verify(instance, result.moves):
+            out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
+                         extra={"used": name, "tried": tried})
+            maybe_shorten(instance, out, limits, options, default=True)
+            return out
+        if result.status == "infeasible":
+            return Result("infeasible", nodes=nodes, peak_mb=peak, reason=result.reason,
+                          extra={"used": name, "tried": tried})
+        if result.status == "cancelled":
+            return Result("cancelled", nodes=nodes, peak_mb=peak, extra={"tried": tried})
+        last = result.status
+    status = limits.check(0, peak) or ("timeout" if last in ("timeout", "failed") else last)
+    return Result(status, nodes=nodes, peak_mb=peak, extra={"tried": tried})
