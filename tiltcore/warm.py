@@ -6,19 +6,19 @@ import time
 
 
 def warm() -> float:
-    """Run every kernel on a tiny instance; return the seconds it took."""
+    """Run every planner on a tiny instance (one with a seed where it needs one); return the seconds."""
     from . import planners
     from .model import Board, GlueRules, Instance, Tile
 
     start = time.perf_counter()
-    inst = Instance(
-        Board.open(4, 3),
-        (Tile(0, 0, ("A", "A", "A", "A")), Tile(2, 1, ("A", "A", "A", "A"))),
-        GlueRules.of([("A", "A")]),
-        ((0, 0), (1, 0)),
-    )
+    glue = ("A", "A", "A", "A")
+    rules = GlueRules.of([("A", "A")])
+    free = Instance(Board.open(4, 3), (Tile(0, 0, glue), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
+    seeded = Instance(Board.open(4, 3), (Tile(0, 0, glue, fixed=True), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
     for name in planners.names():
-        planners.solve(inst, name, timeout=30)
+        spec = planners.get(name)
+        for inst in (seeded,) if spec.needs_seed else (free, seeded):
+            planners.solve(inst, name, timeout=60)
     return time.perf_counter() - start
 
 
