@@ -436,10 +436,12 @@ def plot_per_planner(summary: dict, path: Path) -> None:
             ax.plot([i], [100 * p["paper_is1"]], marker="*", ms=14, color="tab:red", ls="none", label="paper, InstanceSet1, 600 s")
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
-    ax.legend(unique.values(), unique.keys(), fontsize="small", loc="upper right")
+    # Above the 100 % line, so it never hides a bar.
+    ax.legend(unique.values(), unique.keys(), fontsize="small", loc="upper left", ncols=3)
     ax.set_xticks(list(xs), names)
     ax.set_ylabel("share solved (%)")
-    ax.set_ylim(0, 110)
+    ax.set_yticks(range(0, 101, 20))
+    ax.set_ylim(0, 122)
     ax.grid(axis="y", alpha=0.3)
     if not names:
         _empty(ax)
