@@ -155,9 +155,7 @@ def from_native(data: dict) -> Instance:
     if version != NATIVE_VERSION:
         raise FormatError("version", f"unsupported native format version {json.dumps(version)}; this reads {NATIVE_VERSION}")
     b = _get(data, "board", "")
-    width = _int(_get(b, "width", "board"), "board.width")
-    height = _int(_get(b, "height", "board"), "board.height")
-    _check_size(width, height)
+    width, height = _board_size(b)
     rows = _list(_get(b, "rows", "board"), "board.rows")
     if len(rows) != height:
         raise FormatError("board.rows", f"{len(rows)} rows for height {height}")
@@ -240,9 +238,7 @@ def from_reference(data: dict) -> Instance:
     if "instance" in data and "board" not in data:
         data = data["instance"]
     b = _get(data, "board", "")
-    width = _int(_get(b, "width", "board"), "board.width")
-    height = _int(_get(b, "height", "board"), "board.height")
-    _check_size(width, height)
+    width, height = _board_size(b)
     concrete = _list(_get(b, "concrete", "board"), "board.concrete")
     if len(concrete) != width:
         raise FormatError("board.concrete", f"expected {width} columns (concrete[x][y]), got {len(concrete)}")
@@ -343,6 +339,14 @@ def _reference_tile_out(t: Tile) -> dict:
 
 
 MAX_SIDE = 1000
+
+
+def _board_size(b: Any) -> tuple[int, int]:
+    """``board.width`` and ``board.height``, checked."""
+    width = _int(_get(b, "width", "board"), "board.width")
+    height = _int(_get(b, "height", "board"), "board.height")
+    _check_size(width, height)
+    return width, height
 
 
 def _check_size(width: int, height: int) -> None:

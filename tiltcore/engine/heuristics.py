@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from .grid import inside, placement_masks, reaches_mask, shape_key
+from .kernels import sort_range
 
 PRUNED = -1
 MIX = np.int64(0x5851F42D4C957F2D)
@@ -61,15 +62,7 @@ def group_cells(pos, labels, count, psize, pstart, pcells):
         pcells[j] = pos[i]
         psize[p] += 1
     for p in range(count):
-        lo = pstart[p]
-        hi = pstart[p + 1]
-        for i in range(lo + 1, hi):
-            v = pcells[i]
-            j = i - 1
-            while j >= lo and pcells[j] > v:
-                pcells[j + 1] = pcells[j]
-                j -= 1
-            pcells[j + 1] = v
+        sort_range(pcells, pstart[p], pstart[p + 1])
 
 
 @njit(cache=True)
@@ -267,13 +260,7 @@ def nth_smallest(buf, count, n):
 
     Sorts that prefix in place.
     """
-    for i in range(1, count):
-        v = buf[i]
-        j = i - 1
-        while j >= 0 and buf[j] > v:
-            buf[j + 1] = buf[j]
-            j -= 1
-        buf[j + 1] = v
+    sort_range(buf, 0, count)
     total = 0
     for i in range(n):
         total += buf[i]

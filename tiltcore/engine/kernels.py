@@ -128,18 +128,22 @@ def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_pol
 
 
 @njit(cache=True)
+def sort_range(a, lo, hi):
+    """Insertion sort of ``a[lo:hi]`` in place: the ranges here hold a few dozen values."""
+    for i in range(lo + 1, hi):
+        v = a[i]
+        j = i - 1
+        while j >= lo and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
+@njit(cache=True)
 def canonicalize(pos, group_start):
     """Sort positions inside each group of interchangeable tiles, in place."""
     for g in range(group_start.shape[0] - 1):
-        lo = group_start[g]
-        hi = group_start[g + 1]
-        for i in range(lo + 1, hi):
-            v = pos[i]
-            j = i - 1
-            while j >= lo and pos[j] > v:
-                pos[j + 1] = pos[j]
-                j -= 1
-            pos[j + 1] = v
+        sort_range(pos, group_start[g], group_start[g + 1])
 
 
 @njit(cache=True)
