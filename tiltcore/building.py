@@ -123,7 +123,9 @@ class BuildingOrders:
     the seed is built first and never removed before the rest; ``walls``
     (a predicate on cells) then also blocks escape paths, as the seed fixes
     where on the board the polyomino grows. Subsets of X are bit masks over
-    :attr:`cells`.
+    :attr:`cells`. With ``pairs``, two tiles may also join in one step where
+    neither order of the two works alone (one waits on its cell, the other
+    then links it): a tile sealed into a pocket by glues is built so.
     """
 
     def __init__(
@@ -133,8 +135,10 @@ class BuildingOrders:
         seed: Cell | None = None,
         walls: Callable[[Cell], bool] | None = None,
         deadline: float | None = None,
+        pairs: bool = False,
     ):
         self.cells: list[Cell] = sorted(tiling)
+        self.pairs = pairs
         self.index = {c: i for i, c in enumerate(self.cells)}
         self.glues = [tiling[c] for c in self.cells]
         self.rules = rules
@@ -218,28 +222,59 @@ class BuildingOrders:
             self._removable[key] = hit
         return hit
 
+    def removable_pair(self, mask: int, i: int, j: int) -> bool:
+        """Can tiles ``i`` and ``j`` leave ``mask`` together (each escaping the rest)?"""
+        key = (mask, i, j)
+        hit = self._removable.get(key)
+        if hit is None:
+            rest = mask & ~(1 << i) & ~(1 << j)
+            hit = (
+                rest != 0 and self.seed not in (i, j) and self.connected(rest)
+                and self.escapes(rest, i) and self.escapes(rest, j)
+            )
+            self._removable[key] = hit
+        return hit
+
     # -- building orders ------------------------------------------------------------------
     def completable(self, mask: int) -> bool:
         """True if X can be built up from the tiles in ``mask`` (X deconstructs down to them)."""
         hit = self._completable.get(mask)
         if hit is None:
             _check_deadline(self.deadline)
-            hit = any(self.completable(mask | 1 << i) for i in self._grow(mask))
+            hit = any(self.completable(mask | self.bits(g)) for g in self._grow(mask))
             self._completable[mask] = hit
         return hit
 
-    def _grow(self, mask: int) -> list[int]:
-        """Cells whose addition to ``mask`` is a valid reverse removal."""
-        out = []
+    @staticmethod
+    def bits(group: tuple[int, ...]) -> int:
+        out = 0
+        for i in group:
+            out |= 1 << i
+        return out
+
+    def _grow(self, mask: int) -> list[tuple[int, ...]]:
+        """Cells (or pairs) whose addition to ``mask`` is a valid reverse removal."""
+        out: list[tuple[int, ...]] = []
         touching = 0
         for j in range(len(self.cells)):
             if mask >> j & 1:
                 touching |= self.bonded[j]
+        touching &= ~mask
         for i in range(len(self.cells)):
-            if not touching >> i & 1 or mask >> i & 1:
-                continue
-            if self.removable(mask | 1 << i, i):
-                out.append(i)
+            if touching >> i & 1 and self.removable(mask | 1 << i, i):
+                out.append((i,))
+        if self.pairs:
+            for i in range(len(self.cells)):
+                if not touching >> i & 1:
+                    continue
+                for j in range(len(self.cells)):
+                    if j == i or mask >> j & 1 or not self.bonded[i] >> j & 1:
+                        continue
+                    both = mask | 1 << i | 1 << j
+                    if self.removable(mask | 1 << i, i) and self.removable(both, j):
+                        continue  # one after the other works
+                    if self.removable_pair(both, i, j):
+                        out.append((i, j))
         return out
 
     def starts(self) -> list[int]:
@@ -247,19 +282,19 @@ class BuildingOrders:
         first = [self.seed] if self.seed is not None else range(len(self.cells))
         return [i for i in first if self.removable(1 << i, i) and self.completable(1 << i)]
 
-    def extensions(self, mask: int) -> list[int]:
-        """Cells that may come next after the tiles in ``mask`` on some building order."""
-        return [i for i in self._grow(mask) if self.completable(mask | 1 << i)]
+    def extensions(self, mask: int) -> list[tuple[int, ...]]:
+        """Cells (1-tuples, or pairs with ``pairs``) that may come next after ``mask`` on some order."""
+        return [g for g in self._grow(mask) if self.completable(mask | self.bits(g))]
 
     def orders(self) -> Iterator[list[Cell]]:
-        """Every building order of the tiling, as lists of cells, lazily."""
+        """Every building order of the tiling, as lists of cells, lazily (pairs flattened)."""
 
         def walk(mask: int, prefix: list[int]) -> Iterator[list[Cell]]:
             if mask == self.full:
                 yield [self.cells[i] for i in prefix]
                 return
-            for i in self.extensions(mask):
-                yield from walk(mask | 1 << i, prefix + [i])
+            for g in self.extensions(mask):
+                yield from walk(mask | self.bits(g), prefix + list(g))
 
         for s in self.starts():
             yield from walk(1 << s, [s])

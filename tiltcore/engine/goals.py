@@ -36,7 +36,8 @@ INF = np.int64(1 << 40)
 Goal = namedtuple(
     "Goal",
     "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
-    "d_area thresh weight dfp dmaps dkeys cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap",
+    "d_area thresh weight dfp pair need2_lo need2_hi dest2_off dfp2 dmaps dkeys scale "
+    "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap",
 )
 
 #: The same fields as a distinct type: searches for "X assembled" on h_GD get
@@ -62,14 +63,16 @@ def _is_gd_goal(goal):
 def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> Goal:
     """A goal with placeholder arrays (typed like real ones) for searches that need none.
 
-    Mode GD gives a :data:`GoalGD`.
+    Mode GD gives a :data:`GoalGD`; real goals replace fields (``_replace``).
     """
     i32 = np.zeros(1, np.int32)
+    i64 = np.zeros(1, np.int64)
+    i16 = np.zeros((1, 1), np.int16)
     return (GoalGD if mode == GD else Goal)(
-        mode, MMP, 0, 0, 0, 0, 0, 0, np.zeros(1, np.int64), np.zeros(1, np.int64), i32, i32,
-        i32, 0, 0, i32, np.zeros((1, 1), np.int16), np.full(1, -1, np.int64),
-        np.zeros(1, dtype), np.zeros((1, 1), np.int16), np.zeros((1, 1), np.int16),
-        np.zeros(1, np.int32), np.zeros(1, np.int32), fcap,
+        mode=mode, hmode=MMP, m=0, need_lo=0, need_hi=0, first_lo=0, first_hi=0, dest_off=0, next_rel=i64,
+        next_kinds=i64, sub_reach=i32, next_reach=i32, d_area=i32, thresh=0, weight=0, dfp=i32, pair=False,
+        need2_lo=0, need2_hi=0, dest2_off=0, dfp2=i32, dmaps=i16, dkeys=np.full(1, -1, np.int64), scale=1,
+        cfg_state=np.zeros(1, dtype), cfg_dist=i16, cfg_kmin=i16, cfg_occ=i32, cfg_label=i32, fcap=fcap,
     )
 
 
@@ -246,7 +249,8 @@ def evaluate_step(pos, labels, count, P, G, W):
         size = psize[s]
         lo = pstart[s]
         anchor = pcells[lo]
-        if size == m + 1 and hmode != SLIDE:
+        grown = m + 2 if G.pair else m + 1
+        if size == grown and hmode != SLIDE:
             if not is_prefix_shape(pos, P.kind, pcells, lo, size, G.next_rel, G.next_kinds):
                 return PRUNED, 0, False
             if not seeded and G.next_reach[anchor] < 0:
@@ -254,6 +258,20 @@ def evaluate_step(pos, labels, count, P, G, W):
             return 0, 0, True
         if size != m:
             return PRUNED, 0, False
+        if G.pair:
+            # two tiles join at once (seeded DFP only): both must arrive
+            dfp2 = G.dfp2
+            for i in range(G.need_lo, G.need_hi):
+                if labels[i] == s or dfp[pos[i]] < 0:
+                    continue
+                for j in range(G.need2_lo, G.need2_hi):
+                    if j != i and labels[j] != s and dfp2[pos[j]] >= 0:
+                        v = max(np.int64(dfp[pos[i]]), np.int64(dfp2[pos[j]]))
+                        if v < best:
+                            best = v
+            if best >= INF:
+                return PRUNED, 0, False
+            return best * G.scale, 0, False
         if hmode == SLIDE:
             left = G.next_reach[anchor]
             if left < 0:
@@ -286,7 +304,7 @@ def evaluate_step(pos, labels, count, P, G, W):
                         best = v
     if best >= INF:
         return PRUNED, 0, False
-    return best, 0, False
+    return best * G.scale, 0, False
 
 
 @njit(cache=True)

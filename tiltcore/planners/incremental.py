@@ -15,6 +15,8 @@ needed kind; its heuristic is the smallest over the candidates.
 from __future__ import annotations
 
 import time
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +36,8 @@ from .shorten import maybe_shorten
 THRESHOLD = 4
 #: Memory the pairwise-distance rows of MMP/MMPT may take.
 DISTANCE_MB = 64.0
+#: Share of the time left that the orders of one tiling may take.
+TILING_SHARE = 0.3
 
 
 class Stop(Exception):
@@ -61,7 +65,10 @@ class Builder:
     step (``greedy`` or ``astar``).
     """
 
-    def __init__(self, instance: Instance, heuristic: str, mode: str = "astar", step_nodes: int = 200_000):
+    def __init__(
+        self, instance: Instance, heuristic: str, mode: str = "astar", step_nodes: int = 200_000,
+        max_mb: float = 4096.0, scale: int = 1,
+    ):
         self.instance = instance
         self.a: Arrays = compile_instance(instance)
         a = self.a
@@ -70,6 +77,7 @@ class Builder:
         self.hmode = {"mmp": Gl.MMP, "mmpt": Gl.MMPT, "dfp": Gl.DFP}[heuristic]
         self.mode = mode
         self.step_nodes = step_nodes
+        self.scale = scale
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
         self.C = new_caches(8)
@@ -80,7 +88,7 @@ class Builder:
         self.x_rel = (xs - xs[0]).astype(np.int64)
         self.x_anchor = int(xs[0])
         self._area()
-        self._distance_rows()
+        self._distance_rows(min(DISTANCE_MB, max_mb / 4))
         self.scratch = a.scratch()
         self.memo: dict = {}
         self.stats = Stats()
@@ -98,7 +106,7 @@ class Builder:
         dist = bfs_distance(a.blocked, cells.astype(np.int64), a.offs)
         self.d_area = Gl.distance_with_walls(dist, a.blocked, a.offs)
 
-    def _distance_rows(self) -> None:
+    def _distance_rows(self, budget_mb: float) -> None:
         """The cache of distance maps from destinations (MMP needs d(t, x) for every x it meets)."""
         a = self.a
         if self.hmode == Gl.DFP:
@@ -109,7 +117,7 @@ class Builder:
         else:
             want = int((a.blocked == 0).sum()) + len(a.target_cells)
         slots = 1 << max(0, (2 * want - 1).bit_length())
-        most = max(1, int(DISTANCE_MB * 2**20 // (2 * a.cells)))
+        most = max(1, int(budget_mb * 2**20 // (2 * a.cells)))
         while slots > most:
             slots //= 2
         self.dmaps = np.zeros((slots, a.cells), np.int16)
@@ -120,42 +128,49 @@ class Builder:
         return {self.a.cell(*c): k for c, k in assignment.items()}
 
     # -- goals ----------------------------------------------------------------------------------
-    def goal(self, placed: list[int], new: int | None, kinds: dict[int, int], state: np.ndarray) -> Gl.Goal:
-        """The goal of the step adding cell ``new`` to the cells ``placed`` (padded indices).
+    def goal(self, placed: list[int], new: tuple[int, ...], kinds: dict[int, int], state: np.ndarray) -> Gl.Goal:
+        """The goal of the step adding the cells ``new`` to the cells ``placed`` (padded indices).
 
-        ``new`` None is the final slide onto X.
+        ``new`` holds one cell, or two that join together (seed instances);
+        empty, it is the final slide onto X.
         """
         a = self.a
         sub = np.sort(np.array(placed, np.int64))
         m = len(sub)
         anchor = int(sub[0])
-        empty32 = np.zeros(1, np.int32)
-        if new is None:
+        base = Gl.empty_goal(Gl.STEP, a.dtype)._replace(
+            m=m, d_area=self.d_area, thresh=THRESHOLD, weight=self.area_size, dmaps=self.dmaps, dkeys=self.dkeys,
+            scale=self.scale,
+        )
+        if not new:
             rel = sub - anchor
             reach = translation_distance(rel, m, anchor, a.blocked, a.offs)
-            return Gl.Goal(
-                Gl.STEP, Gl.SLIDE, m, 0, 0, 0, 0, 0, rel, np.array([kinds[c] for c in sub], np.int64),
-                empty32, reach, self.d_area, THRESHOLD, self.area_size, empty32, self.dmaps, self.dkeys,
-                np.zeros(1, a.dtype), np.zeros((1, 1), np.int16), np.zeros((1, 1), np.int16), empty32, empty32, 1 << 40,
-            )
-        nxt = np.sort(np.append(sub, new))
+            return base._replace(hmode=Gl.SLIDE, next_rel=rel, next_kinds=np.array([kinds[c] for c in sub], np.int64),
+                                 next_reach=reach)
+        nxt = np.sort(np.concatenate([sub, np.array(new, np.int64)]))
         next_rel = nxt - nxt[0]
-        next_kinds = np.array([kinds[c] for c in nxt], np.int64)
-        need_lo, need_hi = self.groups.get(kinds[new], (0, 0))
-        first_lo, first_hi = self.groups.get(kinds[int(sub[0])], (0, 0)) if m == 1 and not self.seed else (0, 0)
-        if self.seed:
-            sub_reach = next_reach = empty32
-        else:
-            sub_reach = translation_distance(sub - anchor, m, anchor, a.blocked, a.offs) if m > 1 else empty32
-            next_reach = translation_distance(next_rel, m + 1, int(nxt[0]), a.blocked, a.offs)
-        dfp = empty32
-        if self.hmode == Gl.DFP:
-            dfp = self._dfp_map(state, kinds[new], new)
-        return Gl.Goal(
-            Gl.STEP, self.hmode, m, need_lo, need_hi, first_lo, first_hi, new - anchor, next_rel, next_kinds,
-            sub_reach, next_reach, self.d_area, THRESHOLD, self.area_size, dfp, self.dmaps, self.dkeys,
-            np.zeros(1, a.dtype), np.zeros((1, 1), np.int16), np.zeros((1, 1), np.int16), empty32, empty32, 1 << 40,
+        goal = base._replace(
+            hmode=self.hmode, dest_off=new[0] - anchor, next_rel=next_rel,
+            next_kinds=np.array([kinds[c] for c in nxt], np.int64),
         )
+        need_lo, need_hi = self.groups.get(kinds[new[0]], (0, 0))
+        goal = goal._replace(need_lo=need_lo, need_hi=need_hi)
+        if self.seed:
+            if self.hmode == Gl.DFP or len(new) == 2:
+                goal = goal._replace(dfp=self._dfp_map(state, kinds[new[0]], new[0]))
+            if len(new) == 2:
+                lo2, hi2 = self.groups.get(kinds[new[1]], (0, 0))
+                goal = goal._replace(
+                    hmode=Gl.DFP, pair=True, need2_lo=lo2, need2_hi=hi2, dest2_off=new[1] - anchor,
+                    dfp2=self._dfp_map(state, kinds[new[1]], new[1]),
+                )
+            return goal
+        if m == 1:
+            first_lo, first_hi = self.groups.get(kinds[anchor], (0, 0))
+            goal = goal._replace(first_lo=first_lo, first_hi=first_hi)
+        else:
+            goal = goal._replace(sub_reach=translation_distance(sub - anchor, m, anchor, a.blocked, a.offs))
+        return goal._replace(next_reach=translation_distance(next_rel, len(nxt), int(nxt[0]), a.blocked, a.offs))
 
     def _dfp_map(self, state: np.ndarray, need: int, x: int) -> np.ndarray:
         """Distances to the fixed destination ``x`` around the seed's polyomino (DFP, Sec. III-B.3)."""
@@ -202,40 +217,60 @@ class Builder:
         return result
 
     # -- building orders --------------------------------------------------------------------------
-    def build(self, assignment: dict[Cell, int], limits: Limits) -> str | None:
-        """Moves that build X along some building order of one tiling, or None."""
-        a, inst = self.a, self.instance
-        glues = {c: a.kind_glues[k] for c, k in assignment.items()}
+    def orders(self, assignment: dict[Cell, int], limits: Limits, pairs: bool = False) -> BuildingOrders:
+        """The building orders of one tiling; ``pairs`` lets two tiles join at once (seed only)."""
+        inst = self.instance
+        glues = {c: self.a.kind_glues[k] for c, k in assignment.items()}
         seed = inst.seed.cell if inst.seed else None
         walls = (lambda c: not inst.board.is_open(*c)) if seed else None
-        orders = BuildingOrders(glues, inst.glue_rules, seed, walls, limits.deadline)
+        return BuildingOrders(glues, inst.glue_rules, seed, walls, limits.deadline, pairs=pairs)
+
+    def build(self, assignment: dict[Cell, int], orders: BuildingOrders, limits: Limits) -> str | None:
+        """Moves that build X along some building order of one tiling, or None."""
+        a = self.a
         cells = [a.cell(*c) for c in orders.cells]
         kinds = self.kinds_of(assignment)
         n = len(cells)
+        dead: set[int] = set()  # masks of this tiling from which every way on failed
+
+        # one tiling may not take all the time: others may be easier
+        left = limits.remaining()
+        until = time.monotonic() + (max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0)
 
         def extend(mask: int, placed: list[int], state: np.ndarray, moves: str) -> str | None:
+            if time.monotonic() > until:
+                self.stats.capped += 1
+                return None
             if len(placed) == n:
                 if self.seed:
                     return moves
-                goal = self.goal(placed, None, kinds, state)
+                goal = self.goal(placed, (), kinds, state)
                 status, more, _ = self.step(state, goal, (frozenset(placed), None), limits, "slide onto X")
                 return moves + more if status == "solved" else None
+            dead_key = mask
+            if dead_key in dead:
+                return None
             options = []
-            for i in orders.extensions(mask):
-                goal = self.goal(placed, cells[i], kinds, state)
+            for group in orders.extensions(mask):
+                new = tuple(cells[i] for i in group)
+                goal = self.goal(placed, new, kinds, state)
                 h = self.root_h(state, goal)
                 if h != PRUNED:
-                    options.append((h, i, goal))
-            options.sort(key=lambda o: (o[0], o[1]))
-            for _, i, goal in options:
-                key = (frozenset((c, kinds[c]) for c in placed), cells[i], kinds[cells[i]])
-                phase = f"tile {len(placed) + 1}/{n}"
+                    options.append((len(group), h, group, new, goal))
+            options.sort(key=lambda o: o[:3])
+            for _, _, group, new, goal in options:
+                key = (frozenset((c, kinds[c]) for c in placed), new, tuple(kinds[c] for c in new))
+                phase = f"tile {len(placed) + len(new)}/{n}"
                 status, more, after = self.step(state, goal, key, limits, phase)
                 if status != "solved":
                     continue
-                done = extend(mask | 1 << i, placed + [cells[i]], after, moves + more)
+                done = extend(mask | orders.bits(group), placed + list(new), after, moves + more)
                 if done is not None:
                     return done
+            # Every way on from these tiles failed. Another order of the same
+            # tiles would stand in another configuration, but usually fails
+            # alike: skip it (otherwise the orders of a prefix explode).
+            dead.add(dead_key)
             return None
 
         start = a.initial_state()
@@ -245,19 +280,42 @@ class Builder:
                 return done
         return None
 
-    def preference(self) -> callable:
-        """Kinds to try per cell, nearest tiles first (DFP-like distances on the bare board)."""
+    def preference(self) -> Callable[[Cell], list[int]]:
+        """Kinds to try per cell of X, the kinds with the nearest tiles first.
+
+        With a seed, a cell only takes kinds of which some free tile can get
+        there at all: every tile that ends a step next to the seed's
+        polyomino where its glue sticks stays there, and that polyomino only
+        grows, so paths through such cells (of the polyomino at the start)
+        are closed for good. Leaving out the other kinds is sound, so "no
+        tiling" still proves the instance infeasible.
+        """
         a = self.a
+        state = a.initial_state()
+        s = self.scratch
+        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, s.occ, s.labels, s.stack)
+        labels = s.labels.copy()
         by_kind = {}
         for k, (lo, hi) in self.groups.items():
-            cells = np.array([a.cell(*self.instance.tiles[a.order[i]].cell) for i in range(lo, hi)], np.int64)
-            by_kind[k] = bfs_distance(a.blocked, cells, a.offs)
-        nk = len(a.kind_glues)
+            free = [i for i in range(lo, hi) if not (self.seed and labels[i] == labels[0])]
+            if not free:
+                continue
+            starts = state[free].astype(np.int64)
+            if self.seed:
+                blocked = a.blocked.copy()
+                Gl.catching_cells(state, labels, labels[0], a.kind, k, a.stick, a.offs, a.blocked, -1, blocked)
+                dist = Gl.distance_with_walls(bfs_distance(blocked, starts, a.offs), blocked, a.offs)
+                for i in range(a.n):
+                    if labels[i] == labels[0]:
+                        dist[state[i]] = -1
+            else:
+                dist = bfs_distance(a.blocked, starts, a.offs)
+            by_kind[k] = dist
 
         def prefer(cell: Cell) -> list[int]:
             c = a.cell(*cell)
-            avail = [k for k in range(nk) if k in by_kind]
-            return sorted(avail, key=lambda k: (by_kind[k][c] if by_kind[k][c] >= 0 else 1 << 30, k))
+            avail = [k for k, dist in by_kind.items() if dist[c] >= 0]
+            return sorted(avail, key=lambda k: (by_kind[k][c], k))
 
         return prefer
 
@@ -269,22 +327,14 @@ class Builder:
             counts[int(k)] += 1
         fixed = {inst.seed.cell: int(a.kind[0])} if self.seed else None
         kinds = [g for g in a.kind_glues]
-        rounds = 0
         try:
             while True:
-                rounds += 1
-                found_any = False
-                for assignment in tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.deadline):
-                    found_any = True
-                    self.stats.tilings += 1
-                    moves = self.build(assignment, limits)
-                    if moves is not None:
-                        return self._result("solved", moves)
-                    status = limits.check(0, self.stats.peak_mb)
-                    if status is not None:
-                        return self._result(status)
+                found_any = self._tilings(inst, kinds, counts, fixed, limits)
+                if isinstance(found_any, str):
+                    return self._result("solved", found_any)
                 if not found_any:
-                    return self._result("infeasible", reason="no tiling of the target with the available tiles bonds")
+                    why = "by tiles that can reach their cells " if self.seed else ""
+                    return self._result("infeasible", reason=f"no tiling of the target {why}bonds")
                 if not self.stats.capped:
                     return self._result("failed", reason="no building order could be realised on this board")
                 # some step ran out of nodes: try everything again with more
@@ -294,6 +344,46 @@ class Builder:
             return self._result(e.status)
         except TimeoutError:
             return self._result(limits.check(0, self.stats.peak_mb) or "timeout")
+
+    def _tilings(self, inst: Instance, kinds: list, counts: list[int], fixed: dict | None, limits: Limits) -> str | bool:
+        """Build along the tilings' orders: the moves, or whether any tiling existed.
+
+        Orders of single tiles come first. With a seed, tilings that only have
+        orders in which two tiles join at once wait in a queue that gets a
+        third of the time, so neither kind starves the other.
+        """
+        found_any = False
+        queue: deque = deque()
+        spent = [0.0, 0.0]
+        source = iter(tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.deadline))
+        exhausted = False
+        while not (exhausted and not queue):
+            t0 = time.monotonic()
+            if queue and (exhausted or 2 * spent[1] < spent[0]):
+                waiting = queue.popleft()
+                moves = self.build(waiting, self.orders(waiting, limits, pairs=True), limits)
+                which = 1
+            else:
+                which = 0
+                assignment = next(source, None)
+                if assignment is None:
+                    exhausted = True
+                    continue
+                found_any = True
+                self.stats.tilings += 1
+                orders = self.orders(assignment, limits)
+                moves = None
+                if orders.starts():
+                    moves = self.build(assignment, orders, limits)
+                elif self.seed:
+                    queue.append(assignment)
+            spent[which] += time.monotonic() - t0
+            if moves is not None:
+                return moves
+            status = limits.check(0, self.stats.peak_mb)
+            if status is not None:
+                raise Stop(status)
+        return found_any
 
     def _result(self, status: str, moves: str = "", reason: str | None = None) -> Result:
         s = self.stats
@@ -311,7 +401,8 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         return result
     builder = Builder(
         instance, heuristic, mode=str(options.get("step_search", "astar")),
-        step_nodes=int(options.get("step_nodes", 200_000)),
+        step_nodes=int(options.get("step_nodes", 200_000)), max_mb=limits.max_mb,
+        scale=int(options.get("step_weight", 1)),
     )
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)

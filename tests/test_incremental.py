@@ -1,0 +1,98 @@
+"""The incremental planners mmp, mmpt and dfp: verified plans, sound infeasibility, refusals."""
+
+from __future__ import annotations
+
+import pytest
+from test_planners import TINY, brute_force, line_instance
+
+from tiltcore import formats, planners
+from tiltcore.model import Board, GlueRules, Instance, Tile
+from tiltcore.sim import verify
+
+INCREMENTAL = ("mmp", "mmpt", "dfp")
+SMALL = [i for i in TINY if len(i.target) > 1]
+
+
+@pytest.mark.parametrize("inst", SMALL, ids=[i.name for i in SMALL])
+def test_plans_verify_and_infeasible_is_never_wrong(inst: Instance) -> None:
+    best = None
+    for name in INCREMENTAL:
+        if name == "dfp" and not inst.has_seed:
+            continue
+        r = planners.solve(inst, name, timeout=20)
+        assert r.status in ("solved", "infeasible", "failed"), (name, r)
+        if r.status == "solved":
+            assert r.verified and verify(inst, r.moves)
+        if r.status == "infeasible":
+            best = brute_force(inst) if best is None else best
+            assert best is None, (name, r.reason)
+
+
+@pytest.mark.parametrize("name", INCREMENTAL)
+@pytest.mark.parametrize("seed", [False, True])
+def test_two_sticky_tiles_meet_at_the_target(name: str, seed: bool) -> None:
+    if name == "dfp" and not seed:
+        pytest.skip("dfp needs a seed")
+    inst = line_instance(extra=True, seed=seed)
+    r = planners.solve(inst, name, timeout=20)
+    assert r.status == "solved" and r.verified
+    assert r.extra["steps"] >= 1
+
+
+def test_dfp_refuses_an_instance_without_a_seed() -> None:
+    with pytest.raises(planners.PlannerError, match="fixed seed"):
+        planners.solve(line_instance(), "dfp", timeout=5)
+
+
+@pytest.mark.parametrize("name", ["mmpt", "dfp"])
+@pytest.mark.parametrize(
+    "file", ["maze_6_40_0_1_fixed_1", "cave_5_20_1_3_fixed_1", "maze_6_30_1_3_fixed_1"],
+)
+def test_seed_instances_of_p1(shared_dir, name: str, file: str) -> None:
+    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+    r = planners.solve(inst, name, timeout=30)
+    assert r.status == "solved" and r.verified
+
+
+@pytest.mark.parametrize("file", ["cave_4_40_0_3_notfixed_1", "maze_5_20_1_1_notfixed_1", "cave_6_20_0_1_notfixed_1"])
+def test_mmpt_builds_and_slides_into_place_without_a_seed(shared_dir, file: str) -> None:
+    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+    r = planners.solve(inst, "mmpt", timeout=30)
+    assert r.status == "solved" and r.verified
+
+
+def test_dfp_lets_two_tiles_join_at_once_where_one_cannot(shared_dir) -> None:
+    inst = formats.load(shared_dir / "instances" / "p1" / "cave_4_30_1_1_fixed_1.json")
+    r = planners.solve(inst, "dfp", timeout=30)
+    assert r.status == "solved" and r.verified
+
+
+def test_a_cell_no_tile_can_reach_proves_infeasibility(shared_dir) -> None:
+    # the last cell of the target is a dead end behind a cell next to the seed,
+    # where every tile's glue sticks: no tile can ever get in
+    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_20_1_1_fixed_1.json")
+    r = planners.solve(inst, "dfp", timeout=30)
+    assert r.status == "infeasible" and "reach" in r.reason
+
+
+def test_no_tiling_proves_infeasibility() -> None:
+    tiles = (Tile(0, 0, ("A",) * 4), Tile(3, 2, ("B",) * 4))
+    inst = Instance(Board.open(4, 3), tiles, GlueRules.of([("A", "A")]), ((1, 1), (2, 1)))
+    for name in ("mmp", "mmpt"):
+        r = planners.solve(inst, name, timeout=5)
+        assert r.status == "infeasible"
+
+
+def test_step_limits_are_respected(shared_dir) -> None:
+    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    r = planners.solve(inst, "mmpt", timeout=1.0)
+    assert r.status == "timeout" and r.seconds < 3.0
+    r = planners.solve(inst, "mmp", timeout=10.0, max_mb=40)
+    assert r.status in ("timeout", "budget") and r.peak_mb <= 40
+
+
+def test_shorten_option_reports_both_lengths() -> None:
+    inst = line_instance(extra=True)
+    r = planners.solve(inst, "mmpt", timeout=10, options={"shorten": True})
+    assert r.status == "solved" and r.verified
+    assert r.extra["length_after"] == r.length <= r.extra["length_before"]

@@ -1,0 +1,73 @@
+"""auto: the default planner, its portfolio and its time limit."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from test_planners import line_instance
+
+from tiltcore import formats, planners
+from tiltcore.model import Board, GlueRules, Instance, Tile
+from tiltcore.planners.portfolio import schedule
+
+
+def test_auto_is_the_default_planner() -> None:
+    assert planners.DEFAULT_PLANNER == "auto"
+    assert "auto" in planners.names()
+
+
+def test_the_portfolio_depends_on_the_instance() -> None:
+    seeded, loose = line_instance(seed=True), line_instance()
+    assert schedule(seeded)[0][0] == "dfp"
+    assert schedule(loose)[0][0] == "mmpt"
+    for plan in (schedule(seeded), schedule(loose)):
+        assert plan[-1][0] in ("ggd", "bfs")  # a complete search comes last
+
+
+@pytest.mark.parametrize("seed", [False, True])
+@pytest.mark.parametrize("extra", [False, True])
+def test_auto_solves_and_verifies(seed: bool, extra: bool) -> None:
+    inst = line_instance(extra=extra, seed=seed)
+    r = planners.solve(inst, "auto", timeout=20)
+    assert r.status == "solved" and r.verified
+    assert r.extra["used"] in planners.names()
+    assert r.extra["length_after"] == r.length <= r.extra["length_before"]
+
+
+@pytest.mark.parametrize("file", ["cave_4_30_1_1_fixed_1", "maze_5_30_0_2_notfixed_1", "maze_6_40_3_2_fixed_1"])
+def test_auto_on_p1(shared_dir, file: str) -> None:
+    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+    r = planners.solve(inst, "auto", timeout=10)
+    assert r.status == "solved" and r.verified and r.seconds < 10 + 1.5
+
+
+def test_auto_proves_an_unsolvable_instance_infeasible() -> None:
+    tiles = (Tile(0, 0, ("A",) * 4), Tile(3, 2, ("B",) * 4))
+    inst = Instance(Board.open(4, 3), tiles, GlueRules.of([("A", "A")]), ((1, 1), (2, 1)))
+    r = planners.solve(inst, "auto", timeout=10)
+    assert r.status == "infeasible"
+
+
+@pytest.mark.parametrize("timeout", [1.0, 3.0])
+def test_auto_returns_within_its_time_limit(shared_dir, timeout: float) -> None:
+    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    r = planners.solve(inst, "auto", timeout=timeout)
+    assert r.seconds < timeout + 1.5
+    assert r.status in ("solved", "timeout")
+    if r.status == "solved":
+        assert r.verified
+
+
+def test_auto_can_be_cancelled(shared_dir) -> None:
+    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    flag = threading.Event()
+    threading.Timer(0.5, flag.set).start()
+    r = planners.solve(inst, "auto", timeout=60, stop=flag.is_set)
+    assert r.status in ("cancelled", "solved") and r.seconds < 5
+
+
+def test_shortening_can_be_turned_off() -> None:
+    inst = line_instance(extra=True)
+    r = planners.solve(inst, "auto", timeout=10, options={"shorten": False})
+    assert r.status == "solved" and "length_before" not in r.extra
