@@ -181,7 +181,7 @@ def test_node_limit(hard_instance: Instance) -> None:
 def test_progress_reports_arrive(hard_instance: Instance) -> None:
     seen = []
     planners.solve(hard_instance, "bfs", timeout=1.2, progress=seen.append)
-    assert seen and seen[-1].nodes > 0 and seen[-1].elapsed > 0
+    assert seen and seen[-1].nodes > 0 and seen[-1].phase is not None
 
 
 @pytest.mark.parametrize("to", ["reference", "native"])

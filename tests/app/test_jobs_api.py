@@ -193,7 +193,7 @@ def test_events_stream_progress_then_the_end(client, long_doc):
     kinds = [k for k, _ in events]
     assert kinds[0] == "job" and kinds[-1] == "end" and "progress" in kinds
     progress = [d for k, d in events if k == "progress"]
-    assert all({"nodes", "elapsed", "best_h"} <= d.keys() for d in progress)
+    assert all({"nodes", "elapsed", "best_h"}.issubset(d) for d in progress)
     assert progress[-1]["nodes"] >= progress[0]["nodes"]
     assert events[-1][1]["status"] == "timeout"
 

@@ -47,7 +47,7 @@ def test_progress_streams_while_the_planner_works(launcher, big):
     out = run(big, "bfs", 1.5, launcher=launcher, on_progress=reports.append)
     assert out.status == "timeout"
     assert len(reports) >= 2 and reports[-1]["nodes"] >= reports[0]["nodes"] > 0
-    assert {"nodes", "frontier", "best_h", "elapsed", "phase"} <= reports[0].keys()
+    assert {"nodes", "frontier", "best_h", "elapsed", "phase"}.issubset(reports[0])
 
 
 def test_stop_cancels_a_run(launcher, big):
