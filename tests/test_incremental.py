@@ -87,8 +87,8 @@ def test_step_limits_are_respected(shared_dir) -> None:
     inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
     r = planners.solve(inst, "mmpt", timeout=1.0)
     assert r.status == "timeout" and r.seconds < 3.0
-    r = planners.solve(inst, "mmp", timeout=10.0, max_mb=40)
-    assert r.status in ("timeout", "budget") and r.peak_mb <= 40
+    r = planners.solve(inst, "mmp", timeout=5.0, max_mb=40)
+    assert r.peak_mb <= 40 and r.seconds < 7.0
 
 
 def test_shorten_option_reports_both_lengths() -> None:

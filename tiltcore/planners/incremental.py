@@ -38,6 +38,12 @@ THRESHOLD = 4
 DISTANCE_MB = 64.0
 #: Share of the time left that the orders of one tiling may take.
 TILING_SHARE = 0.3
+#: Nodes one step search may store before the next cell or order is tried
+#: (all of them again with four times as many if nothing else is left), and
+#: the weight on h in its f = g + weight * h. Small steps that give up early
+#: beat long ones: measured on p2-like instances without a seed.
+STEP_NODES = 50_000
+STEP_WEIGHT = 2
 
 
 class Stop(Exception):
@@ -66,8 +72,8 @@ class Builder:
     """
 
     def __init__(
-        self, instance: Instance, heuristic: str, mode: str = "astar", step_nodes: int = 200_000,
-        max_mb: float = 4096.0, scale: int = 1,
+        self, instance: Instance, heuristic: str, mode: str = "astar", step_nodes: int = STEP_NODES,
+        max_mb: float = 4096.0, scale: int = STEP_WEIGHT,
     ):
         self.instance = instance
         self.a: Arrays = compile_instance(instance)
@@ -401,8 +407,8 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         return result
     builder = Builder(
         instance, heuristic, mode=str(options.get("step_search", "astar")),
-        step_nodes=int(options.get("step_nodes", 200_000)), max_mb=limits.max_mb,
-        scale=int(options.get("step_weight", 1)),
+        step_nodes=int(options.get("step_nodes", STEP_NODES)), max_mb=limits.max_mb,
+        scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)

@@ -3,11 +3,11 @@
 Which planners run, in which order and with which share of the time depends
 on what the instance is (measured on the paper's instance sets, see
 bench/results/planners.md): with a fixed seed, DFP solves almost everything
-in milliseconds; without one, MMPT does best. A short GGD run comes early
-because it solves the small cases incremental construction cannot (tiles
-that must join two at a time). The last planner is always a complete
-search with all the time left, so an instance can also be proved
-infeasible. The first verified plan wins and, time permitting, is shortened.
+in milliseconds, and a short GGD run after it catches small cases no
+building order covers; without one, MMPT does best by far. The last
+planner is always a complete search with all the time left, so an instance
+can also be proved infeasible. The first verified plan wins and, time
+permitting, is shortened.
 """
 
 from __future__ import annotations
@@ -31,10 +31,12 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if single:
         return [("bfs", 1.0)]
     if seeds == 1:
-        return [("dfp", 0.4), ("ggd", 0.1), ("mmpt", 0.35), ("ggd", 1.0)]
+        return [("dfp", 0.5), ("ggd", 0.1), ("mmpt", 0.5), ("ggd", 1.0)]
     if seeds > 1:
         return [("ggd", 1.0)]
-    return [("mmpt", 0.5), ("ggd", 0.15), ("rrt", 0.2), ("ggd", 1.0)]
+    # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
+    # in 10 s that mmpt did not; ggd stays last as the complete search
+    return [("mmpt", 0.8), ("ggd", 1.0)]
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
