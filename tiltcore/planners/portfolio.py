@@ -36,7 +36,7 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
     # in 10 s that mmpt did not; ggd stays last as the complete search
-    return [("mmpt", 0.8), ("ggd", 1.0)]
+    return [("mmpt", 0.9), ("ggd", 1.0)]
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
