@@ -76,6 +76,27 @@ def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> 
     )
 
 
+def config_goal(mode: int, n: int, cells: int, kinds: int, dtype: type) -> Goal:
+    """A CONFIG or EXACT goal with room for one configuration's tables (see load_config)."""
+    return empty_goal(mode, dtype)._replace(
+        cfg_state=np.zeros(n, dtype), cfg_dist=np.zeros((n, cells), np.int16),
+        cfg_kmin=np.zeros((max(kinds, 1), cells), np.int16), cfg_occ=np.zeros(cells, np.int32),
+        cfg_label=np.zeros(cells, np.int32),
+    )
+
+
+def load_config(goal: Goal, state: np.ndarray, a, scratch, queue: np.ndarray) -> None:
+    """Make ``state`` (canonical) the configuration of ``goal``: fills its tables in place.
+
+    ``a`` is the instance's Arrays, ``scratch`` its Scratch buffers.
+    """
+    goal.cfg_state[:] = state
+    config_tables(
+        goal.cfg_state, a.kind, a.group_start, len(a.kind_glues), a.blocked, a.offs, a.fixed, a.has_seed, a.stick,
+        goal.cfg_dist, goal.cfg_kmin, goal.cfg_occ, goal.cfg_label, scratch.occ, scratch.labels, scratch.stack, queue,
+    )
+
+
 def goal_bytes(goal: Goal) -> int:
     return sum(x.nbytes for x in goal if isinstance(x, np.ndarray))
 
@@ -84,24 +105,17 @@ def goal_bytes(goal: Goal) -> int:
 
 
 @njit(cache=True)
-def distance_row(dmaps, dkeys, blocked, offs, x, queue):
-    """Row of ``dmaps`` holding shortest-path distances from cell ``x``.
+def fill_distances(row, start, blocked, offs, queue):
+    """Shortest-path distances over open cells from ``start`` into ``row`` (-1 unreached).
 
-    ``x`` counts as open even when it is a wall (the paper's MMP treats the
-    destination so). Rows form a direct-mapped cache keyed by ``x``: a miss
-    runs one breadth-first search over the board. Distances saturate at
-    32767, which keeps them lower bounds.
+    ``start`` counts as open even when it is a wall. Distances saturate at
+    32767 (``row`` is int16), which keeps them lower bounds.
     """
-    slots = dkeys.shape[0]
-    s = x & (slots - 1)
-    if dkeys[s] == x:
-        return s
-    row = dmaps[s]
+    n = blocked.shape[0]
     for c in range(row.shape[0]):
         row[c] = -1
-    n = blocked.shape[0]
-    row[x] = 0
-    queue[0] = x
+    row[start] = 0
+    queue[0] = start
     head = 0
     tail = 1
     while head < tail:
@@ -114,7 +128,21 @@ def distance_row(dmaps, dkeys, blocked, offs, x, queue):
                 row[m] = dc
                 queue[tail] = m
                 tail += 1
-    dkeys[s] = x
+
+
+@njit(cache=True)
+def distance_row(dmaps, dkeys, blocked, offs, x, queue):
+    """Row of ``dmaps`` holding shortest-path distances from cell ``x``.
+
+    ``x`` counts as open even when it is a wall (the paper's MMP treats the
+    destination so). Rows form a direct-mapped cache keyed by ``x``: a miss
+    runs one breadth-first search over the board.
+    """
+    slots = dkeys.shape[0]
+    s = x & (slots - 1)
+    if dkeys[s] != x:
+        fill_distances(dmaps[s], x, blocked, offs, queue)
+        dkeys[s] = x
     return s
 
 
@@ -339,23 +367,7 @@ def config_tables(state, kind, group_start, nkinds, blocked, offs, fixed, has_se
     n = state.shape[0]
     cells = blocked.shape[0]
     for j in range(n):
-        row = cfg_dist[j]
-        for c in range(cells):
-            row[c] = -1
-        row[state[j]] = 0
-        queue[0] = state[j]
-        head = 0
-        tail = 1
-        while head < tail:
-            c = queue[head]
-            head += 1
-            dc = min(np.int64(row[c]) + 1, 32767)
-            for d in range(4):
-                m = c + offs[d]
-                if row[m] < 0 and not blocked[m]:
-                    row[m] = dc
-                    queue[tail] = m
-                    tail += 1
+        fill_distances(cfg_dist[j], state[j], blocked, offs, queue)
     for k in range(nkinds):
         for c in range(cells):
             cfg_kmin[k, c] = -1

@@ -93,12 +93,8 @@ class RRT:
         self.W = make_work(a)
         self.C = new_caches(10)
         self.gd_goal = Gl.empty_goal(Gl.GD, a.dtype)
-        n, cells, nk = a.n, a.cells, max(len(a.kind_glues), 1)
-        self.cfg = Gl.empty_goal(Gl.CONFIG, a.dtype)._replace(
-            cfg_state=np.zeros(n, a.dtype), cfg_dist=np.zeros((n, cells), np.int16),
-            cfg_kmin=np.zeros((nk, cells), np.int16), cfg_occ=np.zeros(cells, np.int32),
-            cfg_label=np.zeros(cells, np.int32),
-        )
+        n = a.n
+        self.cfg = Gl.config_goal(Gl.CONFIG, n, a.cells, len(a.kind_glues), a.dtype)
         self.to_goal = Search(a, "greedy", problem=self.P, work=self.W, caches=self.C, goal=self.gd_goal, cap=1024)
         self.to_config = Search(a, "greedy", problem=self.P, work=self.W, caches=self.C, goal=self.cfg, cap=256)
         self.scratch = a.scratch()
@@ -118,15 +114,11 @@ class RRT:
 
     def random_configuration(self) -> None:
         """Draw tiles onto random open cells and fill the cost-to-go tables for it."""
-        a, s, g = self.a, self.scratch, self.cfg
+        a = self.a
         state = a.initial_state()
         pick = self.rng.integers(0, 2**62, size=a.n)
         Gl.random_state(state, self.free_cells, self.movable, a.group_start, pick)
-        g.cfg_state[:] = state
-        Gl.config_tables(
-            g.cfg_state, a.kind, a.group_start, len(a.kind_glues), a.blocked, a.offs, a.fixed, a.has_seed, a.stick,
-            g.cfg_dist, g.cfg_kmin, g.cfg_occ, g.cfg_label, s.occ, s.labels, s.stack, self.W.queue,
-        )
+        Gl.load_config(self.cfg, state, a, self.scratch, self.W.queue)
 
     def nearest(self) -> tuple[int, int]:
         a, s, g, t, W = self.a, self.scratch, self.cfg, self.tree, self.W

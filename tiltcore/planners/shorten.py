@@ -52,12 +52,7 @@ class Shortener:
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
         self.C = new_caches(12)
-        n, cells, nk = a.n, a.cells, max(len(a.kind_glues), 1)
-        self.goal = Gl.empty_goal(Gl.EXACT, a.dtype)._replace(
-            cfg_state=np.zeros(n, a.dtype), cfg_dist=np.zeros((n, cells), np.int16),
-            cfg_kmin=np.zeros((nk, cells), np.int16), cfg_occ=np.zeros(cells, np.int32),
-            cfg_label=np.zeros(cells, np.int32),
-        )
+        self.goal = Gl.config_goal(Gl.EXACT, a.n, a.cells, len(a.kind_glues), a.dtype)
         self.exact = Search(a, "astar", problem=self.P, work=self.W, caches=self.C, goal=self.goal, cap=1024)
         self.gd_problem = make_problem(a, alt_stop=True, prune=True)
         self.finish: Search | None = None
@@ -99,13 +94,8 @@ class Shortener:
     # -- searches -----------------------------------------------------------------------------
     def between(self, start: np.ndarray, end: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
         """The fewest steps from ``start`` to exactly ``end`` if fewer than ``shorter_than``."""
-        a, g, s = self.a, self.goal, self.scratch
-        g.cfg_state[:] = end
-        Gl.config_tables(
-            g.cfg_state, a.kind, a.group_start, len(a.kind_glues), a.blocked, a.offs, a.fixed, a.has_seed, a.stick,
-            g.cfg_dist, g.cfg_kmin, g.cfg_occ, g.cfg_label, s.occ, s.labels, s.stack, self.W.queue,
-        )
-        return self._run(self.exact, start, g._replace(fcap=shorter_than), limits)
+        Gl.load_config(self.goal, end, self.a, self.scratch, self.W.queue)
+        return self._run(self.exact, start, self.goal._replace(fcap=shorter_than), limits)
 
     def to_target(self, start: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
         """The fewest steps from ``start`` to X assembled if fewer than ``shorter_than`` (A* on h_GD)."""
