@@ -117,3 +117,45 @@ def test_stored_node_costs_are_compact(shared_dir) -> None:
     s = Search(compile_instance(inst), "bfs")
     s.run(Limits(timeout=30, max_nodes=200_000))
     assert s.bytes_per_node() < 100
+
+
+def test_reach_maps_agree_with_a_translation_search(shared_dir) -> None:
+    """Each exact reach map bit equals a direct search for a slide into X."""
+    from tiltcore import formats
+    from tiltcore.planners.base import Limits
+
+    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_30_3_1_notfixed_1.json")
+    a = compile_instance(inst)
+    s = Search(a, "greedy")
+    s.run(Limits(timeout=30, max_nodes=20_000))
+    C, P = s.C, s.P
+    used = int(C.shape_used[0])
+    assert used >= 1
+    seen = np.zeros(a.cells, np.uint8)
+    queue = np.zeros(a.cells, np.int64)
+    for k in range(used):
+        size = int(C.shape_size[k])
+        rel = C.shape_rel[k, :size].copy()
+        for anchor in range(0, a.cells, 7):
+            if not grid.fits(anchor, rel, size, P.blocked) or anchor + int(rel[-1]) >= a.cells:
+                continue
+            bit = bool((int(C.shape_reach[k, anchor >> 6]) >> (anchor & 63)) & 1)
+            found, _ = grid.reaches_mask(rel, size, anchor, P.blocked, P.target_mask, P.offs, seen, queue)
+            assert bit == found
+
+
+def test_a_full_reach_map_pool_changes_nothing(shared_dir) -> None:
+    """Shapes beyond the pool fall back to the lossy cache with the same values."""
+    from tiltcore import formats
+    from tiltcore.engine.search import new_caches
+    from tiltcore.planners.base import Limits
+
+    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_30_3_1_notfixed_1.json")
+    a = compile_instance(inst)
+    runs = []
+    for caches in (None, new_caches(a, 16, pool=1)):
+        s = Search(a, "greedy", caches=caches)
+        out = s.run(Limits(timeout=30, max_nodes=20_000))
+        runs.append((out.nodes, out.best_h, s.D.states[: out.nodes].copy()))
+    assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2], runs[1][2])

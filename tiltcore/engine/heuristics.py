@@ -8,6 +8,11 @@ is consistent. A configuration is pruned (returns PRUNED) when it can never
 lead to X: fewer than n available tiles; with no extra tiles, the largest
 polyominoes cannot be packed into X together; with a seed, the seed's
 polyomino leaves X.
+
+Availability of a multi-tile polyomino is one bit of its shape's reach map:
+for every shape that fits in X (a sub-polyomino of X, so there are few), a
+bit map over all anchors from which it slides into X, made once per search
+the first time the shape is seen.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .grid import inside, placement_masks, reaches_mask, shape_key
+from .grid import fits, inside, placement_masks, reaches_mask, shape_key
 from .kernels import sort_range
 
 PRUNED = -1
@@ -74,64 +79,123 @@ def relative(pcells, lo, hi, rel):
     return hi - lo
 
 
-@njit(cache=True, inline='always')
-def fits_in_target(rel, size, key, P, C):
+@njit(cache=True)
+def fits_in_target(rel, size, key, target_cells, target_mask, fit_keys, fit_vals):
     """True if the shape fits inside X at some placement (cached per shape)."""
-    v = cache_get(C.fit_keys, C.fit_vals, key)
+    v = cache_get(fit_keys, fit_vals, key)
     if v >= 0:
         return v == 1
     ok = False
-    for t in range(P.target_cells.shape[0]):
-        if inside(P.target_cells[t], rel, size, P.target_mask):
+    for t in range(target_cells.shape[0]):
+        if inside(target_cells[t], rel, size, target_mask):
             ok = True
             break
-    cache_put(C.fit_keys, C.fit_vals, key, np.int8(1 if ok else 0))
+    cache_put(fit_keys, fit_vals, key, np.int8(1 if ok else 0))
     return ok
 
 
-@njit(cache=True, inline='always')
-def can_reach_target(rel, size, key, anchor, P, W, C):
-    """True if the shape at ``anchor`` slides into X (cached per component)."""
+@njit(cache=True)
+def reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, reach_keys, reach_vals):
+    """True if the shape at ``anchor`` slides into X, through the lossy cache.
+
+    Only used when the pool of exact reach maps is full (very large targets).
+    """
     ck = key ^ (np.int64(anchor) * MIX)
-    v = cache_get(C.reach_keys, C.reach_vals, ck)
+    v = cache_get(reach_keys, reach_vals, ck)
     if v >= 0:
         return v == 1
-    found, visited = reaches_mask(rel, size, anchor, P.blocked, P.target_mask, P.offs, W.seen, W.queue)
+    found, visited = reaches_mask(rel, size, anchor, blocked, target_mask, offs, seen, queue)
     mark = np.int8(1 if found else 0)
     # Every anchor the search visited lies in the same translation component.
     for k in range(visited):
-        cache_put(C.reach_keys, C.reach_vals, key ^ (np.int64(W.queue[k]) * MIX), mark)
+        cache_put(reach_keys, reach_vals, key ^ (np.int64(queue[k]) * MIX), mark)
     return found
 
 
-@njit(cache=True, inline='always')
-def available(rel, size, key, anchor, P, W, C):
-    """True if the polyomino fits inside X and can slide there from ``anchor``."""
-    ck = key ^ (np.int64(anchor) * MIX)
-    v = cache_get(C.reach_keys, C.reach_vals, ck)
-    if v >= 0:
-        return v == 1
-    if not fits_in_target(rel, size, key, P, C):
-        cache_put(C.reach_keys, C.reach_vals, ck, np.int8(0))
-        return False
-    return can_reach_target(rel, size, key, anchor, P, W, C)
+@njit(cache=True)
+def fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, row):
+    """Bit map over anchors from which the shape slides (walls only) into X.
+
+    Translations are reversible, so these are the translation components of
+    the placements inside X: one breadth-first search from all of them.
+    """
+    n = blocked.shape[0]
+    row[:] = 0
+    tail = 0
+    for t in range(target_cells.shape[0]):
+        a = target_cells[t]
+        if inside(a, rel, size, target_mask):
+            row[a >> 6] |= np.uint64(1) << np.uint64(a & 63)
+            queue[tail] = a
+            tail += 1
+    head = 0
+    while head < tail:
+        a = queue[head]
+        head += 1
+        for d in range(4):
+            b = a + offs[d]
+            if 0 <= b < n and not (row[b >> 6] >> np.uint64(b & 63)) & np.uint64(1) and fits(b, rel, size, blocked):
+                row[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
+                queue[tail] = b
+                tail += 1
 
 
-@njit(cache=True, inline='always')
-def packs(P, W, C, keys, lo_list, nbig):
-    """True if the ``nbig`` (<= 3) given polyominoes fit disjointly inside X."""
+@njit(cache=True)
+def find_shape(rel, size, key, ids, keys, sizes, rels):
+    """``(slot, index)``: where ``key`` sits in the shape table (index -1 if absent).
+
+    A key is confirmed by the stored offsets, so the table is exact.
+    """
+    mask = ids.shape[0] - 1
+    i = ((key * MIX) >> np.int64(17)) & mask
+    while ids[i] >= 0:
+        if keys[i] == key:
+            s = ids[i]
+            same = sizes[s] == size
+            k = 0
+            while same and k < size:
+                same = rels[s, k] == rel[k]
+                k += 1
+            if same:
+                return i, s
+        i = (i + 1) & mask
+    return i, -1
+
+
+@njit(cache=True)
+def add_shape(rel, size, key, slot, ids, keys, sizes, rels, used, reach, target_cells, target_mask, blocked, offs, queue):
+    """Give a shape that fits in X the next reach map; -1 when the pool is full."""
+    s = used[0]
+    if s >= reach.shape[0]:
+        return -1
+    used[0] = s + 1
+    sizes[s] = size
+    for k in range(size):
+        rels[s, k] = rel[k]
+    fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, reach[s])
+    keys[slot] = key
+    ids[slot] = s
+    return s
+
+
+@njit(cache=True)
+def pack_key(keys, nbig):
+    """Cache key of a packing question: the sorted shape keys of its polyominoes."""
     ck = np.int64(nbig)
     for b in range(nbig):
         ck = (ck ^ keys[b]) * np.int64(0x100000001B3)
-    v = cache_get(C.pack_keys, C.pack_vals, ck)
-    if v >= 0:
-        return v == 1
-    m = W.masks
+    return ck
+
+
+@njit(cache=True)
+def packs(ck, lo_list, sizes, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, pack_keys, pack_vals):
+    """True if the ``nbig`` (<= 3) given polyominoes fit disjointly inside X; cached under ``ck``."""
+    m = masks
     cnt = np.zeros(3, dtype=np.int64)
     for b in range(nbig):
         lo = lo_list[b]
-        size = relative(W.pcells, lo, lo + W.big_size[b], W.rel)
-        cnt[b] = placement_masks(W.rel, size, P.target_cells, P.target_mask, P.bit_of, m[b])
+        size = relative(pcells, lo, lo + sizes[b], rel)
+        cnt[b] = placement_masks(rel, size, target_cells, target_mask, bit_of, m[b])
     ok = False
     if nbig == 2:
         for i in range(cnt[0]):
@@ -155,73 +219,129 @@ def packs(P, W, C, keys, lo_list, nbig):
                     break
             if ok:
                 break
-    cache_put(C.pack_keys, C.pack_vals, ck, np.int8(1 if ok else 0))
+    cache_put(pack_keys, pack_vals, ck, np.int8(1 if ok else 0))
     return ok
 
 
 @njit(cache=True, inline='always')
+def singles_value(pos, labels, count, n_target, dist_x, fixed, target_mask, has_seed, dbuf):
+    """``(done, h, aux)``: h_GD where no polyomino needs a shape test.
+
+    That is every tile single without a seed, and always with a seed, where
+    only the seed's polyomino bonds (it must stay inside X; its tiles count
+    as distance 0) and every other tile is single. ``done`` is False otherwise.
+    """
+    n = pos.shape[0]
+    avail = 0
+    if not has_seed:
+        if count != n:
+            return False, 0, 0
+        for i in range(n):
+            d = dist_x[pos[i]]
+            if d >= 0:
+                dbuf[avail] = d
+                avail += 1
+    else:
+        # the seed polyominoes take the first labels (kernels.bond_labels)
+        seeds = 0
+        for i in range(n):
+            if fixed[i] and labels[i] >= seeds:
+                seeds = labels[i] + 1
+        for i in range(n):
+            if labels[i] < seeds:
+                if not target_mask[pos[i]]:
+                    return True, PRUNED, 0
+                dbuf[avail] = 0
+                avail += 1
+            else:
+                d = dist_x[pos[i]]
+                if d >= 0:
+                    dbuf[avail] = d
+                    avail += 1
+    if avail < n_target:
+        return True, PRUNED, 0
+    h, total, _ = nth_smallest(dbuf, avail, n_target)
+    return True, h, total
+
+
+@njit(cache=True, inline='always')
 def evaluate_gd(pos, labels, count, P, W, C):
+    """:func:`gd_value` of a configuration, for callers holding the search tuples."""
+    return gd_value(
+        pos, labels, count,
+        P.target_cells, P.target_mask, P.dist_x, P.fixed, P.has_seed, P.alt_stop, P.x_key, P.slide_dist,
+        P.no_extra, P.blocked, P.offs, P.bit_of,
+        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks,
+        W.big_size, W.big_lo, W.big_key,
+        C.fit_keys, C.fit_vals, C.reach_keys, C.reach_vals, C.pack_keys, C.pack_vals,
+        C.shape_keys, C.shape_ids, C.shape_size, C.shape_rel, C.shape_reach, C.shape_used,
+    )
+
+
+@njit(cache=True)
+def gd_value(
+    pos, labels, count,
+    target_cells, target_mask, dist_x, fixed, has_seed, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
+    dbuf, psize, pstart, pcells, rel, queue, seen, masks, big_size, big_lo, big_key,
+    fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals,
+    shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used,
+):
     """``(h, aux, terminal)``: h_GD or PRUNED, a tie-breaker, the alternative stop.
 
     ``aux`` is the sum of the n smallest available distances: it orders the
     wide plateaus of h_GD. With the alternative stop condition (no extra
     tiles, no seed), a lone polyomino of X's shape that can slide to X is
     *terminal*: its h is the exact number of slides left.
+
+    Every array comes in as an argument, not read from a tuple: the search
+    loop takes them out once per chunk, and a tuple field handed to a call
+    costs a reference count round trip on every evaluation. Availability of
+    a multi-tile polyomino is one bit of its shape's exact reach map.
     """
-    n_target = P.target_cells.shape[0]
-    n = pos.shape[0]
-    if count == n and not P.has_seed:
-        # all tiles single: each is available where it can reach X
-        avail = 0
-        for i in range(n):
-            d = P.dist_x[pos[i]]
-            if d >= 0:
-                W.dbuf[avail] = d
-                avail += 1
-        if avail < n_target:
-            return PRUNED, 0, False
-        return nth_smallest(W.dbuf, avail, n_target)
-    group_cells(pos, labels, count, W.psize, W.pstart, W.pcells)
-    for p in range(count):
-        W.seedpoly[p] = 0
-    if P.has_seed:
-        for i in range(n):
-            if P.fixed[i]:
-                W.seedpoly[labels[i]] = 1
+    n_target = target_cells.shape[0]
+    done, h, aux = singles_value(pos, labels, count, n_target, dist_x, fixed, target_mask, has_seed, dbuf)
+    if done:
+        return h, aux, False
+    group_cells(pos, labels, count, psize, pstart, pcells)
     avail = 0
     nbig = 0
     for p in range(count):
-        lo = W.pstart[p]
-        hi = W.pstart[p + 1]
+        lo = pstart[p]
+        hi = pstart[p + 1]
         size = hi - lo
-        if W.seedpoly[p]:
-            for k in range(lo, hi):
-                if not P.target_mask[W.pcells[k]]:
-                    return PRUNED, 0, False
-                W.dbuf[avail] = 0
-                avail += 1
-            continue
         if size == 1:
-            d = P.dist_x[W.pcells[lo]]
+            d = dist_x[pcells[lo]]
             if d >= 0:
-                W.dbuf[avail] = d
+                dbuf[avail] = d
                 avail += 1
             continue
         if size > n_target:
             continue
-        relative(W.pcells, lo, hi, W.rel)
-        key = shape_key(W.rel, size)
-        if P.alt_stop and count == 1 and key == P.x_key:
-            left = P.slide_dist[W.pcells[lo]]
+        relative(pcells, lo, hi, rel)
+        key = shape_key(rel, size)
+        anchor = pcells[lo]
+        if alt_stop and count == 1 and key == x_key:
+            left = slide_dist[anchor]
             if left < 0:
                 return PRUNED, 0, False
             return left, left, True
-        if not available(W.rel, size, key, W.pcells[lo], P, W, C):
+        slot, s = find_shape(rel, size, key, shape_ids, shape_keys, shape_size, shape_rel)
+        if s < 0:
+            if not fits_in_target(rel, size, key, target_cells, target_mask, fit_keys, fit_vals):
+                continue
+            s = add_shape(
+                rel, size, key, slot, shape_ids, shape_keys, shape_size, shape_rel, shape_used, shape_reach,
+                target_cells, target_mask, blocked, offs, queue,
+            )
+        if s >= 0:
+            if not (shape_reach[s, anchor >> 6] >> np.uint64(anchor & 63)) & np.uint64(1):
+                continue
+        elif not reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, reach_keys, reach_vals):
             continue
         for k in range(lo, hi):
-            W.dbuf[avail] = P.dist_x[W.pcells[k]]
+            dbuf[avail] = dist_x[pcells[k]]
             avail += 1
-        if P.no_extra:
+        if no_extra:
             # keep the three largest multi-tile polyominoes for the packing test
             slot = -1
             if nbig < 3:
@@ -230,28 +350,32 @@ def evaluate_gd(pos, labels, count, P, W, C):
             else:
                 smallest = 0
                 for b in range(1, 3):
-                    if W.big_size[b] < W.big_size[smallest]:
+                    if big_size[b] < big_size[smallest]:
                         smallest = b
-                if W.big_size[smallest] < size:
+                if big_size[smallest] < size:
                     slot = smallest
             if slot >= 0:
-                W.big_size[slot] = size
-                W.big_lo[slot] = lo
-                W.big_key[slot] = key
+                big_size[slot] = size
+                big_lo[slot] = lo
+                big_key[slot] = key
     if avail < n_target:
         return PRUNED, 0, False
     if nbig >= 2 and n_target <= 64:
         # order the keys so the cache key does not depend on discovery order
         for i in range(1, nbig):
             j = i
-            while j > 0 and W.big_key[j - 1] > W.big_key[j]:
-                W.big_key[j - 1], W.big_key[j] = W.big_key[j], W.big_key[j - 1]
-                W.big_lo[j - 1], W.big_lo[j] = W.big_lo[j], W.big_lo[j - 1]
-                W.big_size[j - 1], W.big_size[j] = W.big_size[j], W.big_size[j - 1]
+            while j > 0 and big_key[j - 1] > big_key[j]:
+                big_key[j - 1], big_key[j] = big_key[j], big_key[j - 1]
+                big_lo[j - 1], big_lo[j] = big_lo[j], big_lo[j - 1]
+                big_size[j - 1], big_size[j] = big_size[j], big_size[j - 1]
                 j -= 1
-        if not packs(P, W, C, W.big_key, W.big_lo, nbig):
+        ck = pack_key(big_key, nbig)
+        v = cache_get(pack_keys, pack_vals, ck)
+        if v == 0 or (v < 0 and not packs(
+            ck, big_lo, big_size, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, pack_keys, pack_vals,
+        )):
             return PRUNED, 0, False
-    return nth_smallest(W.dbuf, avail, n_target)
+    return nth_smallest(dbuf, avail, n_target)
 
 
 @njit(cache=True)

@@ -24,7 +24,7 @@ from numba import njit
 from .arrays import Arrays
 from .goals import CONFIG, GD, STEP, Goal, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
-from .heuristics import PRUNED, evaluate_gd
+from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash
 from .store import heap_pop, heap_push, slot_value, table_find, table_rebuild
 
@@ -46,18 +46,39 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big_size big_lo big_key seedpoly",
+    "masks big_size big_lo big_key",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap")
-Caches = namedtuple("Caches", "fit_keys fit_vals reach_keys reach_vals pack_keys pack_vals")
+Caches = namedtuple(
+    "Caches",
+    "fit_keys fit_vals reach_keys reach_vals pack_keys pack_vals "
+    "shape_keys shape_ids shape_size shape_rel shape_reach shape_used",
+)
+POOL_BYTES = 2 << 20
 
 
-def new_caches(bits: int = 16) -> Caches:
-    """Empty lossy caches of ``2**bits`` slots each (see heuristics.cache_get)."""
+def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
+    """Caches of one instance's searches: lossy ones of ``2**bits`` slots
+    (see heuristics.cache_get) and the pool of exact reach maps per shape.
+
+    A shape that fits in X is a sub-polyomino of X, so the pool needs at
+    most 2**n - n - 1 maps (n = |X|); it is capped at about 2 MB (or at
+    ``pool`` maps), and shapes beyond it use the lossy reach cache.
+    """
     size = 1 << bits
     out = []
     for _ in range(3):
         out += [np.zeros(size, np.int64), np.full(size, -1, np.int8)]
+    n = len(a.target_cells)
+    words = (a.cells + 63) // 64
+    if pool is None:
+        pool = min((1 << min(n, 24)) - n - 1, max(16, POOL_BYTES // (8 * words)))
+    pool = max(1, pool)
+    slots = 1 << (2 * pool - 1).bit_length()
+    out += [
+        np.zeros(slots, np.int64), np.full(slots, -1, np.int32), np.zeros(pool, np.int64),
+        np.zeros((pool, max(n, 1)), np.int64), np.zeros((pool, words), np.uint64), np.zeros(1, np.int64),
+    ]
     return Caches(*out)
 
 
@@ -101,13 +122,36 @@ def _evaluate(child, labels, count, P, G, W, C):
 @njit(cache=True)
 def search_chunk(mode, P, G, W, D, sc, C, budget):
     """Expand up to ``budget`` nodes; returns CONTINUE, FOUND, EXHAUSTED or GROW."""
-    n_target = P.target_cells.shape[0]
+    # Arrays are taken out of the tuples once: a tuple field read inside the
+    # loop and handed to a call costs a reference count round trip each time.
+    blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
+    group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
+    occ, occ2, labels, labels2, blocked_poly, stack, sizes, child = W.occ, W.occ2, W.labels, W.labels2, W.blocked_poly, W.stack, W.sizes, W.child
+    states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
+    # the arrays gd_value takes besides those above
+    target_cells, dist_x, alt_stop, x_key, slide_dist, no_extra, bit_of = (
+        P.target_cells, P.dist_x, P.alt_stop, P.x_key, P.slide_dist, P.no_extra, P.bit_of
+    )
+    dbuf, psize, pstart, pcells, rel, queue, seen, masks = (
+        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks
+    )
+    big_size, big_lo, big_key = W.big_size, W.big_lo, W.big_key
+    fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals = (
+        C.fit_keys, C.fit_vals, C.reach_keys, C.reach_vals, C.pack_keys, C.pack_vals
+    )
+    shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used = (
+        C.shape_keys, C.shape_ids, C.shape_size, C.shape_rel, C.shape_reach, C.shape_used
+    )
+    n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
     assemble_goal = is_gd_goal(G) or G.mode == GD or G.mode == CONFIG
+    gd_goal = is_gd_goal(G)
+    plain_gd = (gd_goal or G.mode == GD) and P.prune
+    fcap = G.fcap
     n = sc[NODES]
     done = 0
     while done < budget:
-        if n + 4 > D.states.shape[0] or n + 4 >= MAX_NODES or sc[HEAPSIZE] + 4 > D.heap.shape[0] or 10 * (n + 4) > 7 * D.table.shape[0]:
+        if n + 4 > states.shape[0] or n + 4 >= MAX_NODES or sc[HEAPSIZE] + 4 > heap.shape[0] or 10 * (n + 4) > 7 * table.shape[0]:
             sc[NODES] = n
             return GROW
         if mode == BFS:
@@ -119,76 +163,89 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
         else:
             node = -1
             while sc[HEAPSIZE] > 0:
-                key, size = heap_pop(D.heap, sc[HEAPSIZE])
+                key, size = heap_pop(heap, sc[HEAPSIZE])
                 sc[HEAPSIZE] = size
                 cand = NODE_MASK - (key & NODE_MASK)
-                if D.flag[cand] != CLOSED:
+                if flag[cand] != CLOSED:
                     node = cand
                     break
             if node < 0:
                 sc[NODES] = n
                 return EXHAUSTED
-            if D.flag[node] == TERMINAL:
+            if flag[node] == TERMINAL:
                 sc[GOAL] = node
                 sc[NODES] = n
                 return FOUND
-            D.flag[node] = CLOSED
-        pos = D.states[node]
-        fill_occupancy(pos, W.occ)
-        count = bond_labels(pos, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ, W.labels, W.stack)
-        if mode == ASTAR and assemble_goal and assembled(W.labels, count, pos, P.target_mask, n_target, W.sizes):
-            clear_occupancy(pos, W.occ)
+            flag[node] = CLOSED
+        pos = states[node]
+        fill_occupancy(pos, occ)
+        count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+        if mode == ASTAR and assemble_goal and assembled(labels, count, pos, target_mask, n_target, sizes):
+            clear_occupancy(pos, occ)
             sc[GOAL] = node
             sc[NODES] = n
             return FOUND
-        g = D.g[node] + 1 if mode == ASTAR else 0
+        g = gs[node] + 1 if mode == ASTAR else 0
         for d in range(4):
-            child = W.child
-            if not step_positions(pos, d, W.labels, count, P.fixed, P.blocked, P.offs, W.occ, W.blocked_poly, W.stack, child):
+            if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
                 continue
-            canonicalize(child, P.group_start)
-            hsh = zobrist_hash(child, P.kind, P.zobrist)
-            slot, existing = table_find(D.table, D.states, child, hsh)
+            canonicalize(child, group_start)
+            hsh = zobrist_hash(child, kind, zobrist)
+            slot, existing = table_find(table, states, child, hsh)
             if existing >= 0:
-                if mode == ASTAR and D.flag[existing] != CLOSED and g < D.g[existing]:
-                    D.g[existing] = g
-                    D.parent[existing] = node
-                    D.move[existing] = d
-                    sc[HEAPSIZE] = heap_push(D.heap, sc[HEAPSIZE], _key(mode, g, D.h[existing], 0, existing))
+                if mode == ASTAR and flag[existing] != CLOSED and g < gs[existing]:
+                    gs[existing] = g
+                    parent[existing] = node
+                    move[existing] = d
+                    sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing))
                 continue
-            fill_occupancy(child, W.occ2)
-            ccount = bond_labels(child, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ2, W.labels2, W.stack)
-            clear_occupancy(child, W.occ2)
-            goal = mode != ASTAR and assemble_goal and assembled(W.labels2, ccount, child, P.target_mask, n_target, W.sizes)
+            fill_occupancy(child, occ2)
+            ccount = bond_labels(child, kind, fixed, has_seed, stick, offs, occ2, labels2, stack)
+            clear_occupancy(child, occ2)
+            goal = mode != ASTAR and assemble_goal and assembled(labels2, ccount, child, target_mask, n_target, sizes)
             hv = 0
             aux = 0
             term = False
-            if not goal:
-                hv, aux, term = _evaluate(child, W.labels2, ccount, P, G, W, C)
-                if hv == PRUNED or (not is_gd_goal(G) and mode == ASTAR and g + hv >= G.fcap):
+            if not goal and plain_gd:
+                done_h, hv, aux = singles_value(child, labels2, ccount, n_target, dist_x, fixed, target_mask, has_seed, dbuf)
+                if not done_h:
+                    hv, aux, term = gd_value(
+                        child, labels2, ccount,
+                        target_cells, target_mask, dist_x, fixed, has_seed, alt_stop, x_key, slide_dist, no_extra,
+                        blocked, offs, bit_of,
+                        dbuf, psize, pstart, pcells, rel, queue, seen, masks, big_size, big_lo, big_key,
+                        fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals,
+                        shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used,
+                    )
+                if hv == PRUNED:
                     sc[PRUNED_COUNT] += 1
                     continue
-            D.states[n, :] = child
-            D.parent[n] = node
-            D.move[n] = d
+            elif not goal:
+                hv, aux, term = _evaluate(child, labels2, ccount, P, G, W, C)
+                if hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap):
+                    sc[PRUNED_COUNT] += 1
+                    continue
+            states[n, :] = child
+            parent[n] = node
+            move[n] = d
             if mode == ASTAR:
-                D.g[n] = g
-                D.h[n] = hv
+                gs[n] = g
+                hs[n] = hv
             if mode != BFS:
-                D.flag[n] = TERMINAL if term else OPEN
-            D.table[slot] = slot_value(hsh, n)
+                flag[n] = TERMINAL if term else OPEN
+            table[slot] = slot_value(hsh, n)
             if hv < sc[BEST_H]:
                 sc[BEST_H] = hv
                 sc[BEST_NODE] = n
             if goal or (term and mode != ASTAR):
                 sc[GOAL] = n
                 sc[NODES] = n + 1
-                clear_occupancy(pos, W.occ)
+                clear_occupancy(pos, occ)
                 return FOUND
             if mode != BFS:
-                sc[HEAPSIZE] = heap_push(D.heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n))
+                sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n))
             n += 1
-        clear_occupancy(pos, W.occ)
+        clear_occupancy(pos, occ)
         sc[EXPANDED] += 1
         done += 1
     sc[NODES] = n
@@ -251,7 +308,6 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros(3, np.int64), np.zeros(3, np.int64), np.zeros(3, np.int64),
-        np.zeros(n, np.uint8),
     )
 
 
@@ -277,7 +333,7 @@ class Search:
         self.P = problem if problem is not None else make_problem(a, alt_stop and mode != "bfs", prune)
         self.G = goal if goal is not None else empty_goal(GD, a.dtype)
         self.W = work if work is not None else make_work(a)
-        self.C = caches if caches is not None else new_caches(16 if a.cells < 4096 else 18)
+        self.C = caches if caches is not None else new_caches(a, 16 if a.cells < 4096 else 18)
         cap = max(16, 1 << (int(cap) - 1).bit_length())
         astar, heap = self.mode == ASTAR, self.mode != BFS
         self.D = Data(

@@ -86,7 +86,7 @@ class Builder:
         self.scale = scale
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
-        self.C = new_caches(8)
+        self.C = new_caches(a, 8)
         self.seed = a.has_seed
         gs = a.group_start
         self.groups = {int(a.kind[gs[g]]): (int(gs[g]), int(gs[g + 1])) for g in range(len(gs) - 1)}

@@ -91,7 +91,7 @@ class RRT:
         self.rng = np.random.default_rng(seed)
         self.P = make_problem(a, alt_stop=True, prune=True)
         self.W = make_work(a)
-        self.C = new_caches(10)
+        self.C = new_caches(a, 10)
         self.gd_goal = Gl.empty_goal(Gl.GD, a.dtype)
         n = a.n
         self.cfg = Gl.config_goal(Gl.CONFIG, n, a.cells, len(a.kind_glues), a.dtype)

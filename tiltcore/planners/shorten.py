@@ -51,7 +51,7 @@ class Shortener:
         self.window_nodes = window_nodes
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
-        self.C = new_caches(12)
+        self.C = new_caches(a, 12)
         self.goal = Gl.config_goal(Gl.EXACT, a.n, a.cells, len(a.kind_glues), a.dtype)
         self.exact = Search(a, "astar", problem=self.P, work=self.W, caches=self.C, goal=self.goal, cap=1024)
         self.gd_problem = make_problem(a, alt_stop=True, prune=True)
