@@ -134,8 +134,9 @@ def test_reach_maps_agree_with_a_translation_search(shared_dir) -> None:
     seen = np.zeros(a.cells, np.uint8)
     queue = np.zeros(a.cells, np.int64)
     for k in range(used):
-        size = int(C.shape_size[k])
+        size = int(C.shape_rel[k, 0])
         rel = C.shape_rel[k, :size].copy()
+        rel[0] = 0
         for anchor in range(0, a.cells, 7):
             if not grid.fits(anchor, rel, size, P.blocked) or anchor + int(rel[-1]) >= a.cells:
                 continue

@@ -24,6 +24,7 @@ from .grid import fits, inside, placement_masks, reaches_mask, shape_key
 from .kernels import sort_range
 
 PRUNED = -1
+SIZE, LO, KEY = 0, 1, 2  # rows of the largest-polyominoes buffer ``big``
 MIX = np.int64(0x5851F42D4C957F2D)
 
 
@@ -80,9 +81,9 @@ def relative(pcells, lo, hi, rel):
 
 
 @njit(cache=True)
-def fits_in_target(rel, size, key, target_cells, target_mask, fit_keys, fit_vals):
+def fits_in_target(rel, size, key, target_cells, target_mask, lossy_keys, lossy_vals):
     """True if the shape fits inside X at some placement (cached per shape)."""
-    v = cache_get(fit_keys, fit_vals, key)
+    v = cache_get(lossy_keys, lossy_vals, key)
     if v >= 0:
         return v == 1
     ok = False
@@ -90,25 +91,25 @@ def fits_in_target(rel, size, key, target_cells, target_mask, fit_keys, fit_vals
         if inside(target_cells[t], rel, size, target_mask):
             ok = True
             break
-    cache_put(fit_keys, fit_vals, key, np.int8(1 if ok else 0))
+    cache_put(lossy_keys, lossy_vals, key, np.int8(1 if ok else 0))
     return ok
 
 
 @njit(cache=True)
-def reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, reach_keys, reach_vals):
+def reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, lossy_keys, lossy_vals):
     """True if the shape at ``anchor`` slides into X, through the lossy cache.
 
     Only used when the pool of exact reach maps is full (very large targets).
     """
-    ck = key ^ (np.int64(anchor) * MIX)
-    v = cache_get(reach_keys, reach_vals, ck)
+    ck = key ^ (np.int64(anchor + 1) * MIX)
+    v = cache_get(lossy_keys, lossy_vals, ck)
     if v >= 0:
         return v == 1
     found, visited = reaches_mask(rel, size, anchor, blocked, target_mask, offs, seen, queue)
     mark = np.int8(1 if found else 0)
     # Every anchor the search visited lies in the same translation component.
     for k in range(visited):
-        cache_put(reach_keys, reach_vals, key ^ (np.int64(queue[k]) * MIX), mark)
+        cache_put(lossy_keys, lossy_vals, key ^ (np.int64(queue[k] + 1) * MIX), mark)
     return found
 
 
@@ -141,18 +142,19 @@ def fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, row):
 
 
 @njit(cache=True)
-def find_shape(rel, size, key, ids, keys, sizes, rels):
+def find_shape(rel, size, key, ids, keys, rels):
     """``(slot, index)``: where ``key`` sits in the shape table (index -1 if absent).
 
-    A key is confirmed by the stored offsets, so the table is exact.
+    A key is confirmed by the stored shape, so the table is exact: row
+    ``rels[s]`` holds the size where the first offset (always 0) would be.
     """
     mask = ids.shape[0] - 1
     i = ((key * MIX) >> np.int64(17)) & mask
     while ids[i] >= 0:
         if keys[i] == key:
             s = ids[i]
-            same = sizes[s] == size
-            k = 0
+            same = rels[s, 0] == size
+            k = 1
             while same and k < size:
                 same = rels[s, k] == rel[k]
                 k += 1
@@ -163,14 +165,14 @@ def find_shape(rel, size, key, ids, keys, sizes, rels):
 
 
 @njit(cache=True)
-def add_shape(rel, size, key, slot, ids, keys, sizes, rels, used, reach, target_cells, target_mask, blocked, offs, queue):
+def add_shape(rel, size, key, slot, ids, keys, rels, used, reach, target_cells, target_mask, blocked, offs, queue):
     """Give a shape that fits in X the next reach map; -1 when the pool is full."""
     s = used[0]
     if s >= reach.shape[0]:
         return -1
     used[0] = s + 1
-    sizes[s] = size
-    for k in range(size):
+    rels[s, 0] = size
+    for k in range(1, size):
         rels[s, k] = rel[k]
     fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, reach[s])
     keys[slot] = key
@@ -179,22 +181,22 @@ def add_shape(rel, size, key, slot, ids, keys, sizes, rels, used, reach, target_
 
 
 @njit(cache=True)
-def pack_key(keys, nbig):
+def pack_key(big, nbig):
     """Cache key of a packing question: the sorted shape keys of its polyominoes."""
     ck = np.int64(nbig)
     for b in range(nbig):
-        ck = (ck ^ keys[b]) * np.int64(0x100000001B3)
+        ck = (ck ^ big[KEY, b]) * np.int64(0x100000001B3)
     return ck
 
 
 @njit(cache=True)
-def packs(ck, lo_list, sizes, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, pack_keys, pack_vals):
-    """True if the ``nbig`` (<= 3) given polyominoes fit disjointly inside X; cached under ``ck``."""
+def packs(ck, big, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, lossy_keys, lossy_vals):
+    """True if the ``nbig`` (<= 3) polyominoes in ``big`` fit disjointly inside X; cached under ``ck``."""
     m = masks
     cnt = np.zeros(3, dtype=np.int64)
     for b in range(nbig):
-        lo = lo_list[b]
-        size = relative(pcells, lo, lo + sizes[b], rel)
+        lo = big[LO, b]
+        size = relative(pcells, lo, lo + big[SIZE, b], rel)
         cnt[b] = placement_masks(rel, size, target_cells, target_mask, bit_of, m[b])
     ok = False
     if nbig == 2:
@@ -219,7 +221,7 @@ def packs(ck, lo_list, sizes, nbig, pcells, rel, masks, target_cells, target_mas
                     break
             if ok:
                 break
-    cache_put(pack_keys, pack_vals, ck, np.int8(1 if ok else 0))
+    cache_put(lossy_keys, lossy_vals, ck, np.int8(1 if ok else 0))
     return ok
 
 
@@ -266,42 +268,42 @@ def singles_value(pos, labels, count, n_target, dist_x, fixed, target_mask, has_
 
 @njit(cache=True, inline='always')
 def evaluate_gd(pos, labels, count, P, W, C):
-    """:func:`gd_value` of a configuration, for callers holding the search tuples."""
+    """``(h, aux, terminal)`` of a configuration, for callers holding the search tuples.
+
+    h_GD or PRUNED, a tie-breaker, the alternative stop (see :func:`gd_value`).
+    """
+    done, h, aux = singles_value(pos, labels, count, P.target_cells.shape[0], P.dist_x, P.fixed, P.target_mask, P.has_seed, W.dbuf)
+    if done:
+        return h, aux, False
     return gd_value(
         pos, labels, count,
-        P.target_cells, P.target_mask, P.dist_x, P.fixed, P.has_seed, P.alt_stop, P.x_key, P.slide_dist,
-        P.no_extra, P.blocked, P.offs, P.bit_of,
-        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks,
-        W.big_size, W.big_lo, W.big_key,
-        C.fit_keys, C.fit_vals, C.reach_keys, C.reach_vals, C.pack_keys, C.pack_vals,
-        C.shape_keys, C.shape_ids, C.shape_size, C.shape_rel, C.shape_reach, C.shape_used,
+        P.target_cells, P.target_mask, P.dist_x, P.alt_stop, P.x_key, P.slide_dist, P.no_extra, P.blocked, P.offs, P.bit_of,
+        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big,
+        C.lossy_keys, C.lossy_vals, C.shape_keys, C.shape_ids, C.shape_rel, C.shape_reach, C.shape_used,
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def gd_value(
     pos, labels, count,
-    target_cells, target_mask, dist_x, fixed, has_seed, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
-    dbuf, psize, pstart, pcells, rel, queue, seen, masks, big_size, big_lo, big_key,
-    fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals,
-    shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used,
+    target_cells, target_mask, dist_x, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
+    dbuf, psize, pstart, pcells, rel, queue, seen, masks, big,
+    lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used,
 ):
-    """``(h, aux, terminal)``: h_GD or PRUNED, a tie-breaker, the alternative stop.
+    """``(h, aux, terminal)`` without a seed and with some polyomino of two or more tiles.
 
-    ``aux`` is the sum of the n smallest available distances: it orders the
-    wide plateaus of h_GD. With the alternative stop condition (no extra
-    tiles, no seed), a lone polyomino of X's shape that can slide to X is
-    *terminal*: its h is the exact number of slides left.
+    h_GD or PRUNED; ``aux`` is the sum of the n smallest available
+    distances: it orders the wide plateaus of h_GD. With the alternative
+    stop condition (no extra tiles, no seed), a lone polyomino of X's shape
+    that can slide to X is *terminal*: its h is the exact number of slides
+    left. Other configurations go to :func:`singles_value`.
 
-    Every array comes in as an argument, not read from a tuple: the search
-    loop takes them out once per chunk, and a tuple field handed to a call
-    costs a reference count round trip on every evaluation. Availability of
-    a multi-tile polyomino is one bit of its shape's exact reach map.
+    Every array comes in as an argument, not read from a tuple, and the
+    function is inlined: the search loop takes the arrays out once per
+    chunk, as a tuple field or an argument handed on to a call costs a
+    reference count round trip on every evaluation.
     """
     n_target = target_cells.shape[0]
-    done, h, aux = singles_value(pos, labels, count, n_target, dist_x, fixed, target_mask, has_seed, dbuf)
-    if done:
-        return h, aux, False
     group_cells(pos, labels, count, psize, pstart, pcells)
     avail = 0
     nbig = 0
@@ -325,18 +327,18 @@ def gd_value(
             if left < 0:
                 return PRUNED, 0, False
             return left, left, True
-        slot, s = find_shape(rel, size, key, shape_ids, shape_keys, shape_size, shape_rel)
+        slot, s = find_shape(rel, size, key, shape_ids, shape_keys, shape_rel)
         if s < 0:
-            if not fits_in_target(rel, size, key, target_cells, target_mask, fit_keys, fit_vals):
+            if not fits_in_target(rel, size, key, target_cells, target_mask, lossy_keys, lossy_vals):
                 continue
             s = add_shape(
-                rel, size, key, slot, shape_ids, shape_keys, shape_size, shape_rel, shape_used, shape_reach,
+                rel, size, key, slot, shape_ids, shape_keys, shape_rel, shape_used, shape_reach,
                 target_cells, target_mask, blocked, offs, queue,
             )
         if s >= 0:
             if not (shape_reach[s, anchor >> 6] >> np.uint64(anchor & 63)) & np.uint64(1):
                 continue
-        elif not reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, reach_keys, reach_vals):
+        elif not reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, lossy_keys, lossy_vals):
             continue
         for k in range(lo, hi):
             dbuf[avail] = dist_x[pcells[k]]
@@ -350,29 +352,28 @@ def gd_value(
             else:
                 smallest = 0
                 for b in range(1, 3):
-                    if big_size[b] < big_size[smallest]:
+                    if big[SIZE, b] < big[SIZE, smallest]:
                         smallest = b
-                if big_size[smallest] < size:
+                if big[SIZE, smallest] < size:
                     slot = smallest
             if slot >= 0:
-                big_size[slot] = size
-                big_lo[slot] = lo
-                big_key[slot] = key
+                big[SIZE, slot] = size
+                big[LO, slot] = lo
+                big[KEY, slot] = key
     if avail < n_target:
         return PRUNED, 0, False
     if nbig >= 2 and n_target <= 64:
         # order the keys so the cache key does not depend on discovery order
         for i in range(1, nbig):
             j = i
-            while j > 0 and big_key[j - 1] > big_key[j]:
-                big_key[j - 1], big_key[j] = big_key[j], big_key[j - 1]
-                big_lo[j - 1], big_lo[j] = big_lo[j], big_lo[j - 1]
-                big_size[j - 1], big_size[j] = big_size[j], big_size[j - 1]
+            while j > 0 and big[KEY, j - 1] > big[KEY, j]:
+                for r in range(3):
+                    big[r, j - 1], big[r, j] = big[r, j], big[r, j - 1]
                 j -= 1
-        ck = pack_key(big_key, nbig)
-        v = cache_get(pack_keys, pack_vals, ck)
+        ck = pack_key(big, nbig)
+        v = cache_get(lossy_keys, lossy_vals, ck)
         if v == 0 or (v < 0 and not packs(
-            ck, big_lo, big_size, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, pack_keys, pack_vals,
+            ck, big, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, lossy_keys, lossy_vals,
         )):
             return PRUNED, 0, False
     return nth_smallest(dbuf, avail, n_target)

@@ -46,13 +46,12 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big_size big_lo big_key",
+    "masks big",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap")
 Caches = namedtuple(
     "Caches",
-    "fit_keys fit_vals reach_keys reach_vals pack_keys pack_vals "
-    "shape_keys shape_ids shape_size shape_rel shape_reach shape_used",
+    "lossy_keys lossy_vals shape_keys shape_ids shape_rel shape_reach shape_used",
 )
 POOL_BYTES = 2 << 20
 
@@ -66,9 +65,7 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
     ``pool`` maps), and shapes beyond it use the lossy reach cache.
     """
     size = 1 << bits
-    out = []
-    for _ in range(3):
-        out += [np.zeros(size, np.int64), np.full(size, -1, np.int8)]
+    out = [np.zeros(size, np.int64), np.full(size, -1, np.int8)]
     n = len(a.target_cells)
     words = (a.cells + 63) // 64
     if pool is None:
@@ -76,8 +73,8 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
     pool = max(1, pool)
     slots = 1 << (2 * pool - 1).bit_length()
     out += [
-        np.zeros(slots, np.int64), np.full(slots, -1, np.int32), np.zeros(pool, np.int64),
-        np.zeros((pool, max(n, 1)), np.int64), np.zeros((pool, words), np.uint64), np.zeros(1, np.int64),
+        np.zeros(slots, np.int64), np.full(slots, -1, np.int32), np.zeros((pool, max(n, 1)), np.int64),
+        np.zeros((pool, words), np.uint64), np.zeros(1, np.int64),
     ]
     return Caches(*out)
 
@@ -132,15 +129,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     target_cells, dist_x, alt_stop, x_key, slide_dist, no_extra, bit_of = (
         P.target_cells, P.dist_x, P.alt_stop, P.x_key, P.slide_dist, P.no_extra, P.bit_of
     )
-    dbuf, psize, pstart, pcells, rel, queue, seen, masks = (
-        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks
+    dbuf, psize, pstart, pcells, rel, queue, seen, masks, big = (
+        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big
     )
-    big_size, big_lo, big_key = W.big_size, W.big_lo, W.big_key
-    fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals = (
-        C.fit_keys, C.fit_vals, C.reach_keys, C.reach_vals, C.pack_keys, C.pack_vals
-    )
-    shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used = (
-        C.shape_keys, C.shape_ids, C.shape_size, C.shape_rel, C.shape_reach, C.shape_used
+    lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used = (
+        C.lossy_keys, C.lossy_vals, C.shape_keys, C.shape_ids, C.shape_rel, C.shape_reach, C.shape_used
     )
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
@@ -211,11 +204,9 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 if not done_h:
                     hv, aux, term = gd_value(
                         child, labels2, ccount,
-                        target_cells, target_mask, dist_x, fixed, has_seed, alt_stop, x_key, slide_dist, no_extra,
-                        blocked, offs, bit_of,
-                        dbuf, psize, pstart, pcells, rel, queue, seen, masks, big_size, big_lo, big_key,
-                        fit_keys, fit_vals, reach_keys, reach_vals, pack_keys, pack_vals,
-                        shape_keys, shape_ids, shape_size, shape_rel, shape_reach, shape_used,
+                        target_cells, target_mask, dist_x, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
+                        dbuf, psize, pstart, pcells, rel, queue, seen, masks, big,
+                        lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used,
                     )
                 if hv == PRUNED:
                     sc[PRUNED_COUNT] += 1
@@ -307,7 +298,7 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.uint8), np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(a.n, a.dtype),
         np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
-        np.zeros((3, max(n_target, 1)), np.uint64), np.zeros(3, np.int64), np.zeros(3, np.int64), np.zeros(3, np.int64),
+        np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
     )
 
 
