@@ -81,7 +81,7 @@ def test_table_finds_exactly_what_was_stored(rows: list[tuple[int, int]]) -> Non
         _, found = store.table_find(table, states, row, kernels.zobrist_hash(row, kind, zobrist))
         assert found >= 0 and np.array_equal(states[found], row)
     bigger = np.zeros(4096, np.int64)
-    store.table_rebuild(bigger, states, len(states), kind, zobrist)
+    store.table_rebuild(bigger, table)
     for row in states:
         _, found = store.table_find(bigger, states, row, kernels.zobrist_hash(row, kind, zobrist))
         assert found >= 0
@@ -127,7 +127,7 @@ def test_reach_maps_agree_with_a_translation_search(shared_dir) -> None:
     inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_30_3_1_notfixed_1.json")
     a = compile_instance(inst)
     s = Search(a, "greedy")
-    s.run(Limits(timeout=30, max_nodes=20_000))
+    s.run(Limits(max_nodes=20_000))
     C, P = s.C, s.P
     used = int(C.shape_used[0])
     assert used >= 1
@@ -156,7 +156,7 @@ def test_a_full_reach_map_pool_changes_nothing(shared_dir) -> None:
     runs = []
     for caches in (None, new_caches(a, 16, pool=1)):
         s = Search(a, "greedy", caches=caches)
-        out = s.run(Limits(timeout=30, max_nodes=20_000))
+        out = s.run(Limits(max_nodes=20_000))
         runs.append((out.nodes, out.best_h, s.D.states[: out.nodes].copy()))
     assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
     assert np.array_equal(runs[0][2], runs[1][2])

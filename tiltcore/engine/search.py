@@ -385,10 +385,9 @@ class Search:
         status = limits.check(n, self.megabytes())
         if status is not None:
             return status
-        D = D._replace(**new)
         if "table" in new:
-            table_rebuild(D.table, D.states, n, self.P.kind, self.P.zobrist)
-        self.D = D
+            table_rebuild(new["table"], D.table)
+        self.D = D._replace(**new)
         return None
 
     # -- running --------------------------------------------------------------------
@@ -490,10 +489,9 @@ class Search:
         if table > D.table.shape[0]:
             new["table"] = np.zeros(table, np.int64)
         if new:
-            D = D._replace(**new)
             if "table" in new:
-                table_rebuild(D.table, D.states, int(self.sc[NODES]), self.P.kind, self.P.zobrist)
-            self.D = D
+                table_rebuild(new["table"], D.table)
+            self.D = D._replace(**new)
 
     def frontier(self) -> int:
         if self.mode == BFS:

@@ -2,9 +2,11 @@
 
 The table is open addressing (linear probing) over int64 slots holding the
 hash's high 32 bits and ``node + 1`` (0 = free). A probe whose tag matches
-compares the node's stored state, so a lookup is exact whatever the hash,
-and mismatching probes stay inside the table's cache lines. The heap is a binary min-heap of int64 keys that
-pack priority and node index.
+compares the node's stored state, so a lookup is exact whatever the hash.
+A state's home slot comes from the same high bits, so a table twice the
+size is filled from the slots alone, in nearly sequential order, without
+touching the states: growing stays short even with millions of nodes. The
+heap is a binary min-heap of int64 keys that pack priority and node index.
 """
 
 from __future__ import annotations
@@ -32,11 +34,17 @@ def slot_value(h, node):
 
 
 @njit(cache=True)
+def home(tag32, size):
+    """Home slot of a 32-bit tag in a table of ``size`` (a power of two) slots."""
+    return (tag32 * size) >> np.int64(32)
+
+
+@njit(cache=True)
 def table_find(table, states, state, h):
     """Slot of ``state`` and its node, or the free slot to use and -1."""
     mask = table.shape[0] - 1
     tag = h & ~LOW
-    i = h & mask
+    i = home((h >> np.int64(32)) & LOW, table.shape[0])
     while True:
         v = table[i]
         if v == 0:
@@ -47,18 +55,17 @@ def table_find(table, states, state, h):
 
 
 @njit(cache=True)
-def table_rebuild(table, states, count, kind, zobrist):
-    """Insert nodes ``0..count-1`` into an empty (larger) table."""
+def table_rebuild(table, old):
+    """Insert every entry of table ``old`` into the empty, larger ``table``."""
     mask = table.shape[0] - 1
-    for node in range(count):
-        h = np.int64(0)
-        row = states[node]
-        for k in range(row.shape[0]):
-            h ^= zobrist[kind[k], row[k]]
-        i = h & mask
+    for j in range(old.shape[0]):
+        v = old[j]
+        if v == 0:
+            continue
+        i = home((v >> np.int64(32)) & LOW, table.shape[0])
         while table[i] != 0:
             i = (i + 1) & mask
-        table[i] = slot_value(h, node)
+        table[i] = v
 
 
 @njit(cache=True)
