@@ -160,3 +160,35 @@ def test_a_full_reach_map_pool_changes_nothing(shared_dir) -> None:
         runs.append((out.nodes, out.best_h, s.D.states[: out.nodes].copy()))
     assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
     assert np.array_equal(runs[0][2], runs[1][2])
+
+
+def test_tiling_table_lists_every_bonded_tiling() -> None:
+    """The tiling table holds exactly the kind assignments of X whose tiles all bond."""
+    import itertools
+    import random
+
+    from tiltcore.engine.search import tiling_table
+
+    rng = random.Random(7)
+    target = ((1, 1), (2, 1), (2, 2))
+    for _ in range(20):
+        tiles = tuple(Tile(x, 0, tuple(rng.choice(["A", "B", None]) for _ in range(4))) for x in range(4))
+        rules = GlueRules.of([("A", "B")], rng.random() < 0.5)
+        a = compile_instance(Instance(Board.open(4, 3), tiles, rules, target))
+        cells = [a.xy(c) for c in a.target_cells]
+        want = set()
+        for pick in itertools.permutations(range(a.n), len(cells)):
+            where = {c: int(a.kind[t]) for c, t in zip(cells, pick)}
+            seen, todo = {cells[0]}, [cells[0]]
+            while todo:
+                x, y = todo.pop()
+                for d, (dx, dy) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0))):
+                    c = (x + dx, y + dy)
+                    if c in where and c not in seen and a.stick[d, where[(x, y)], where[c]]:
+                        seen.add(c)
+                        todo.append(c)
+            if len(seen) == len(cells):
+                want.add(tuple(where[c] for c in cells))
+        rows = tiling_table(a)
+        got = {tuple(int(v) for v in r) for r in rows if r[0] >= 0}
+        assert got == want

@@ -12,7 +12,11 @@ polyomino leaves X.
 Availability of a multi-tile polyomino is one bit of its shape's reach map:
 for every shape that fits in X (a sub-polyomino of X, so there are few), a
 bit map over all anchors from which it slides into X, made once per search
-the first time the shape is seen.
+the first time the shape is seen. Without a seed the polyomino's tiles must
+also sit, kinds included, in one of the tilings of X whose tiles all bond:
+bonds never break, so a polyomino that sits in none can never be part of
+X. Both refinements only ever remove tiles from the available set, and a
+polyomino only grows, so h_GD stays consistent.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from .grid import fits, inside, placement_masks, reaches_mask, shape_key
-from .kernels import sort_range
+from .kernels import clear_occupancy, fill_occupancy, sort_range
 
 PRUNED = -1
 SIZE, LO, KEY = 0, 1, 2  # rows of the largest-polyominoes buffer ``big``
@@ -142,17 +146,18 @@ def fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, row):
 
 
 @njit(cache=True)
-def find_shape(rel, size, key, ids, keys, rels):
+def find_shape(rel, size, key, table, rels):
     """``(slot, index)``: where ``key`` sits in the shape table (index -1 if absent).
 
-    A key is confirmed by the stored shape, so the table is exact: row
-    ``rels[s]`` holds the size where the first offset (always 0) would be.
+    ``table`` rows are ``(key, index)``, index -1 when free. A key is
+    confirmed by the stored shape, so the table is exact: row ``rels[s]``
+    holds the size where the first offset (always 0) would be.
     """
-    mask = ids.shape[0] - 1
+    mask = table.shape[0] - 1
     i = ((key * MIX) >> np.int64(17)) & mask
-    while ids[i] >= 0:
-        if keys[i] == key:
-            s = ids[i]
+    while table[i, 1] >= 0:
+        if table[i, 0] == key:
+            s = table[i, 1]
             same = rels[s, 0] == size
             k = 1
             while same and k < size:
@@ -161,23 +166,59 @@ def find_shape(rel, size, key, ids, keys, rels):
             if same:
                 return i, s
         i = (i + 1) & mask
-    return i, -1
+    return i, np.int64(-1)
 
 
 @njit(cache=True)
-def add_shape(rel, size, key, slot, ids, keys, rels, used, reach, target_cells, target_mask, blocked, offs, queue):
+def add_shape(rel, size, key, slot, table, rels, used, reach, target_cells, target_mask, blocked, offs, queue):
     """Give a shape that fits in X the next reach map; -1 when the pool is full."""
     s = used[0]
     if s >= reach.shape[0]:
-        return -1
+        return np.int64(-1)
     used[0] = s + 1
     rels[s, 0] = size
     for k in range(1, size):
         rels[s, k] = rel[k]
     fill_reach(rel, size, target_cells, target_mask, blocked, offs, queue, reach[s])
-    keys[slot] = key
-    ids[slot] = s
+    table[slot, 0] = key
+    table[slot, 1] = s
     return s
+
+
+EMBED_SALT = np.int64(0x2545F4914F6CDD1D)
+
+
+@njit(cache=True)
+def kinds_key(key, lo, size, pcells, occ, kind):
+    """Cache key of a polyomino with its tile kinds (shape key and kinds in cell order)."""
+    ek = key ^ EMBED_SALT
+    for k in range(size):
+        ek = (ek ^ (kind[occ[pcells[lo + k]] - 1] + 1)) * np.int64(0x100000001B3)
+        ek ^= ek >> np.int64(29)
+    return ek
+
+
+@njit(cache=True)
+def embeds(rel, size, lo, pcells, occ, kind, tilings, target_cells, target_mask, bit_of):
+    """True if the polyomino, kinds included, sits in some tiling of X at some placement.
+
+    ``tilings`` rows give the kind of every target cell (in ``target_cells``
+    order) for each assignment of tiles to X whose tiles all bond. Bonds
+    never break, so a polyomino that sits in none can never be part of X.
+    """
+    for t in range(target_cells.shape[0]):
+        a = target_cells[t]
+        if not inside(a, rel, size, target_mask):
+            continue
+        for r in range(tilings.shape[0]):
+            ok = True
+            for k in range(size):
+                if tilings[r, bit_of[a + rel[k]]] != kind[occ[pcells[lo + k]] - 1]:
+                    ok = False
+                    break
+            if ok:
+                return True
+    return False
 
 
 @njit(cache=True)
@@ -275,33 +316,42 @@ def evaluate_gd(pos, labels, count, P, W, C):
     done, h, aux = singles_value(pos, labels, count, P.target_cells.shape[0], P.dist_x, P.fixed, P.target_mask, P.has_seed, W.dbuf)
     if done:
         return h, aux, False
-    return gd_value(
-        pos, labels, count,
-        P.target_cells, P.target_mask, P.dist_x, P.alt_stop, P.x_key, P.slide_dist, P.no_extra, P.blocked, P.offs, P.bit_of,
+    occ = W.occ2
+    fill_occupancy(pos, occ)
+    out = gd_value(
+        pos, labels, count, occ, P.kind, P.tilings,
+        P.target_cells, P.target_mask, P.dist_x, P.x_key if P.alt_stop else 0, P.slide_dist, P.blocked, P.offs, P.bit_of,
         W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big,
-        C.lossy_keys, C.lossy_vals, C.shape_keys, C.shape_ids, C.shape_rel, C.shape_reach, C.shape_used,
+        C.lossy_keys, C.lossy_vals, C.shape_table, C.shape_rel, C.shape_reach, C.shape_used,
     )
+    clear_occupancy(pos, occ)
+    return out
 
 
 @njit(cache=True, inline='always')
 def gd_value(
-    pos, labels, count,
-    target_cells, target_mask, dist_x, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
+    pos, labels, count, occ, kind, tilings,
+    target_cells, target_mask, dist_x, alt_key, slide_dist, blocked, offs, bit_of,
     dbuf, psize, pstart, pcells, rel, queue, seen, masks, big,
-    lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used,
+    lossy_keys, lossy_vals, shape_table, shape_rel, shape_reach, shape_used,
 ):
     """``(h, aux, terminal)`` without a seed and with some polyomino of two or more tiles.
 
     h_GD or PRUNED; ``aux`` is the sum of the n smallest available
-    distances: it orders the wide plateaus of h_GD. With the alternative
-    stop condition (no extra tiles, no seed), a lone polyomino of X's shape
+    distances: it orders the wide plateaus of h_GD. A multi-tile polyomino
+    is available if its shape can slide into X and, when ``tilings`` has
+    rows, its tiles sit in one of them. ``occ`` holds the occupancy of
+    ``pos``. With the alternative stop condition (no extra tiles, no seed;
+    ``alt_key`` is X's shape key, else 0), a lone polyomino of X's shape
     that can slide to X is *terminal*: its h is the exact number of slides
     left. Other configurations go to :func:`singles_value`.
 
     Every array comes in as an argument, not read from a tuple, and the
     function is inlined: the search loop takes the arrays out once per
     chunk, as a tuple field or an argument handed on to a call costs a
-    reference count round trip on every evaluation.
+    reference count round trip on every evaluation. (More than 30
+    arguments would turn the call into a star call, which cannot be
+    inlined.)
     """
     n_target = target_cells.shape[0]
     group_cells(pos, labels, count, psize, pstart, pcells)
@@ -322,17 +372,17 @@ def gd_value(
         relative(pcells, lo, hi, rel)
         key = shape_key(rel, size)
         anchor = pcells[lo]
-        if alt_stop and count == 1 and key == x_key:
+        if alt_key != 0 and count == 1 and key == alt_key:
             left = slide_dist[anchor]
             if left < 0:
                 return PRUNED, 0, False
             return left, left, True
-        slot, s = find_shape(rel, size, key, shape_ids, shape_keys, shape_rel)
+        slot, s = find_shape(rel, size, key, shape_table, shape_rel)
         if s < 0:
             if not fits_in_target(rel, size, key, target_cells, target_mask, lossy_keys, lossy_vals):
                 continue
             s = add_shape(
-                rel, size, key, slot, shape_ids, shape_keys, shape_rel, shape_used, shape_reach,
+                rel, size, key, slot, shape_table, shape_rel, shape_used, shape_reach,
                 target_cells, target_mask, blocked, offs, queue,
             )
         if s >= 0:
@@ -340,10 +390,18 @@ def gd_value(
                 continue
         elif not reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, queue, lossy_keys, lossy_vals):
             continue
+        if tilings.shape[0] > 0:
+            ek = kinds_key(key, lo, size, pcells, occ, kind)
+            v = cache_get(lossy_keys, lossy_vals, ek)
+            if v < 0:
+                v = np.int8(1 if embeds(rel, size, lo, pcells, occ, kind, tilings, target_cells, target_mask, bit_of) else 0)
+                cache_put(lossy_keys, lossy_vals, ek, v)
+            if v == 0:
+                continue
         for k in range(lo, hi):
             dbuf[avail] = dist_x[pcells[k]]
             avail += 1
-        if no_extra:
+        if pos.shape[0] == n_target:
             # keep the three largest multi-tile polyominoes for the packing test
             slot = -1
             if nbig < 3:

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from ..building import tilings
 from .arrays import Arrays
 from .goals import CONFIG, GD, STEP, Goal, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
@@ -41,7 +42,7 @@ NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE = range(8
 Problem = namedtuple(
     "Problem",
     "blocked offs kind fixed stick group_start target_mask target_cells bit_of dist_x zobrist "
-    "slide_dist x_key has_seed no_extra alt_stop prune",
+    "slide_dist x_key has_seed no_extra alt_stop prune tilings",
 )
 Work = namedtuple(
     "Work",
@@ -51,7 +52,7 @@ Work = namedtuple(
 Data = namedtuple("Data", "states parent move g h flag table heap")
 Caches = namedtuple(
     "Caches",
-    "lossy_keys lossy_vals shape_keys shape_ids shape_rel shape_reach shape_used",
+    "lossy_keys lossy_vals shape_table shape_rel shape_reach shape_used",
 )
 POOL_BYTES = 2 << 20
 
@@ -62,7 +63,7 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
 
     A shape that fits in X is a sub-polyomino of X, so the pool needs at
     most 2**n - n - 1 maps (n = |X|); it is capped at about 2 MB (or at
-    ``pool`` maps), and shapes beyond it use the lossy reach cache.
+    ``pool`` maps), and shapes beyond it go through the lossy cache.
     """
     size = 1 << bits
     out = [np.zeros(size, np.int64), np.full(size, -1, np.int8)]
@@ -73,7 +74,7 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
     pool = max(1, pool)
     slots = 1 << (2 * pool - 1).bit_length()
     out += [
-        np.zeros(slots, np.int64), np.full(slots, -1, np.int32), np.zeros((pool, max(n, 1)), np.int64),
+        np.full((slots, 2), -1, np.int64), np.zeros((pool, max(n, 1)), np.int64),
         np.zeros((pool, words), np.uint64), np.zeros(1, np.int64),
     ]
     return Caches(*out)
@@ -123,18 +124,19 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     # loop and handed to a call costs a reference count round trip each time.
     blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
-    occ, occ2, labels, labels2, blocked_poly, stack, sizes, child = W.occ, W.occ2, W.labels, W.labels2, W.blocked_poly, W.stack, W.sizes, W.child
+    occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
+    blocked_poly, stack, sizes, child = W.blocked_poly, W.stack, W.sizes, W.child
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
     # the arrays gd_value takes besides those above
-    target_cells, dist_x, alt_stop, x_key, slide_dist, no_extra, bit_of = (
-        P.target_cells, P.dist_x, P.alt_stop, P.x_key, P.slide_dist, P.no_extra, P.bit_of
-    )
+    target_cells, dist_x, slide_dist, bit_of = P.target_cells, P.dist_x, P.slide_dist, P.bit_of
     dbuf, psize, pstart, pcells, rel, queue, seen, masks, big = (
         W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big
     )
-    lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used = (
-        C.lossy_keys, C.lossy_vals, C.shape_keys, C.shape_ids, C.shape_rel, C.shape_reach, C.shape_used
+    lossy_keys, lossy_vals, shape_table, shape_rel, shape_reach, shape_used = (
+        C.lossy_keys, C.lossy_vals, C.shape_table, C.shape_rel, C.shape_reach, C.shape_used
     )
+    tilings = P.tilings
+    alt_key = P.x_key if P.alt_stop else 0
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
     assemble_goal = is_gd_goal(G) or G.mode == GD or G.mode == CONFIG
@@ -192,9 +194,9 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     move[existing] = d
                     sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing))
                 continue
+            # occ2 holds the child's occupancy until it is evaluated
             fill_occupancy(child, occ2)
             ccount = bond_labels(child, kind, fixed, has_seed, stick, offs, occ2, labels2, stack)
-            clear_occupancy(child, occ2)
             goal = mode != ASTAR and assemble_goal and assembled(labels2, ccount, child, target_mask, n_target, sizes)
             hv = 0
             aux = 0
@@ -203,19 +205,17 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 done_h, hv, aux = singles_value(child, labels2, ccount, n_target, dist_x, fixed, target_mask, has_seed, dbuf)
                 if not done_h:
                     hv, aux, term = gd_value(
-                        child, labels2, ccount,
-                        target_cells, target_mask, dist_x, alt_stop, x_key, slide_dist, no_extra, blocked, offs, bit_of,
+                        child, labels2, ccount, occ2, kind, tilings,
+                        target_cells, target_mask, dist_x, alt_key, slide_dist, blocked, offs, bit_of,
                         dbuf, psize, pstart, pcells, rel, queue, seen, masks, big,
-                        lossy_keys, lossy_vals, shape_keys, shape_ids, shape_rel, shape_reach, shape_used,
+                        lossy_keys, lossy_vals, shape_table, shape_rel, shape_reach, shape_used,
                     )
-                if hv == PRUNED:
-                    sc[PRUNED_COUNT] += 1
-                    continue
             elif not goal:
                 hv, aux, term = _evaluate(child, labels2, ccount, P, G, W, C)
-                if hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap):
-                    sc[PRUNED_COUNT] += 1
-                    continue
+            clear_occupancy(child, occ2)
+            if not goal and (hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap)):
+                sc[PRUNED_COUNT] += 1
+                continue
             states[n, :] = child
             parent[n] = node
             move[n] = d
@@ -268,6 +268,37 @@ class Outcome:
     pruned: int = 0
 
 
+def no_tilings(a: Arrays) -> np.ndarray:
+    """A tiling table with no rows: the kinds of polyominoes are not checked."""
+    return np.zeros((0, max(len(a.target_cells), 1)), np.int16)
+
+
+def tiling_table(a: Arrays, limit: int = 2048, seconds: float = 0.2) -> np.ndarray:
+    """Kinds of X's cells (in ``target_cells`` order) in every tiling of X whose tiles all bond.
+
+    One row per tiling (building.tilings); a row of -1 when there is none,
+    so no polyomino sits in X. With a seed (its polyomino is checked by
+    position alone) or more than ``limit`` tilings or ``seconds`` spent, no
+    rows: the check is left out.
+    """
+    n_target = len(a.target_cells)
+    if a.has_seed or n_target < 2:
+        return no_tilings(a)
+    cells = [a.xy(c) for c in a.target_cells]
+    counts = np.bincount(a.kind, minlength=len(a.kind_glues)).tolist()
+    rows = []
+    try:
+        for t in tilings(cells, a.kind_glues, counts, a.instance.glue_rules, deadline=time.monotonic() + seconds):
+            rows.append([t[c] for c in cells])
+            if len(rows) > limit:
+                return no_tilings(a)
+    except TimeoutError:
+        return no_tilings(a)
+    if not rows:
+        return np.full((1, n_target), -1, np.int16)
+    return np.array(rows, dtype=np.int16)
+
+
 def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Problem:
     """The read-only arrays of a search over instance ``a`` (see :class:`Search`)."""
     n_target = len(a.target_cells)
@@ -275,7 +306,7 @@ def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Probl
     alt = bool(alt_stop and no_extra and not a.has_seed)
     cells = a.cells
     bit_of = np.full(cells, -1, dtype=np.int64)
-    bit_of[a.target_cells] = np.arange(n_target) if n_target <= 64 else -1
+    bit_of[a.target_cells] = np.arange(n_target)
     xs = np.sort(a.target_cells)
     x_rel = (xs - xs[0]).astype(np.int64)
     slide = translation_distance(x_rel, len(x_rel), int(xs[0]), a.blocked, a.offs) if alt else np.zeros(1, np.int32)
@@ -284,7 +315,7 @@ def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Probl
     return Problem(
         a.blocked, a.offs, a.kind, a.fixed, a.stick, a.group_start, a.target_mask, a.target_cells, bit_of,
         bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide, shape_key(x_rel, len(x_rel)),
-        a.has_seed, no_extra, alt, prune,
+        a.has_seed, no_extra, alt, prune, tiling_table(a) if prune else no_tilings(a),
     )
 
 
