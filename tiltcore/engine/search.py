@@ -333,6 +333,21 @@ def make_work(a: Arrays) -> Work:
     )
 
 
+def _row_bytes(arr: np.ndarray) -> int:
+    return arr.itemsize * int(np.prod(arr.shape[1:], dtype=np.int64))
+
+
+def _enlarge(arr: np.ndarray, rows: int) -> None:
+    """Give ``arr`` ``rows`` rows in place, the new ones zero.
+
+    The allocator moves large blocks by remapping pages, so the rows already
+    stored are not copied: a growth at millions of nodes stays short and
+    the old and new arrays never exist side by side. The search holds no
+    view of these arrays between chunks.
+    """
+    arr.resize((rows,) + arr.shape[1:], refcheck=False)
+
+
 class Search:
     """One search over an instance's configurations (see module docstring).
 
@@ -394,31 +409,27 @@ class Search:
         if n + 4 >= MAX_NODES:
             return "budget"
         D = self.D
-        new = {}
+        grow = {}
         if n + 4 > D.states.shape[0]:
-            cap = D.states.shape[0] * 2
             for name in ("states", "parent", "move", "g", "h", "flag"):
-                old = getattr(D, name)
-                if old.shape[0] == 1:  # not used by this mode
-                    continue
-                arr = np.zeros((cap,) + old.shape[1:], old.dtype)
-                arr[: old.shape[0]] = old
-                new[name] = arr
+                if getattr(D, name).shape[0] > 1:  # a length of 1: not used by this mode
+                    grow[name] = D.states.shape[0] * 2
         if int(self.sc[HEAPSIZE]) + 4 > D.heap.shape[0]:
-            arr = np.zeros(D.heap.shape[0] * 2, np.int64)
-            arr[: D.heap.shape[0]] = D.heap
-            new["heap"] = arr
-        if 10 * (n + 4) > 7 * D.table.shape[0]:
-            new["table"] = np.zeros(D.table.shape[0] * 2, np.int64)
-        extra = sum(x.nbytes for x in new.values()) / 2**20
+            grow["heap"] = D.heap.shape[0] * 2
+        table = D.table.shape[0] * 2 if 10 * (n + 4) > 7 * D.table.shape[0] else 0
+        extra = (sum(_row_bytes(getattr(D, k)) * (cap - getattr(D, k).shape[0]) for k, cap in grow.items()) + 8 * table) / 2**20
         if self.megabytes() + extra >= limits.max_mb:
             return "budget"  # growing would pass the memory budget
         status = limits.check(n, self.megabytes())
         if status is not None:
             return status
-        if "table" in new:
-            table_rebuild(new["table"], D.table)
-        self.D = D._replace(**new)
+        for name, cap in grow.items():
+            _enlarge(getattr(D, name), cap)
+        if table:
+            new_table = np.zeros(table, np.int64)
+            table_rebuild(new_table, D.table)
+            D = D._replace(table=new_table)
+        self.D = D
         return None
 
     # -- running --------------------------------------------------------------------
@@ -508,21 +519,15 @@ class Search:
         table = D.table.shape[0]
         while 7 * table < 10 * (nodes + 4):
             table *= 2
-        new = {}
         if cap > D.states.shape[0]:
             for name in ("states", "parent", "move", "g", "h", "flag", "heap"):
-                old = getattr(D, name)
-                if old.shape[0] == 1 or (name == "heap" and self.mode == BFS):
-                    continue
-                arr = np.zeros((cap,) + old.shape[1:], old.dtype)
-                arr[: old.shape[0]] = old
-                new[name] = arr
+                arr = getattr(D, name)
+                if arr.shape[0] > 1 and not (name == "heap" and self.mode == BFS):
+                    _enlarge(arr, cap)
         if table > D.table.shape[0]:
-            new["table"] = np.zeros(table, np.int64)
-        if new:
-            if "table" in new:
-                table_rebuild(new["table"], D.table)
-            self.D = D._replace(**new)
+            new_table = np.zeros(table, np.int64)
+            table_rebuild(new_table, D.table)
+            self.D = D._replace(table=new_table)
 
     def frontier(self) -> int:
         if self.mode == BFS:
