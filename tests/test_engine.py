@@ -192,3 +192,28 @@ def test_tiling_table_lists_every_bonded_tiling() -> None:
         rows = tiling_table(a)
         got = {tuple(int(v) for v in r) for r in rows if r[0] >= 0}
         assert got == want
+
+
+def test_moving_the_table_a_slice_at_a_time_loses_no_state(shared_dir, monkeypatch) -> None:
+    """Growing the table in slices between chunks keeps every stored state findable."""
+    from tiltcore import formats
+    from tiltcore.engine import search as search_module
+    from tiltcore.planners.base import Limits
+
+    inst = formats.load(shared_dir / "instances" / "p1" / "maze_5_30_0_2_notfixed_1.json")
+    a = compile_instance(inst)
+    runs = []
+    for slots in (1 << 12, 1 << 30):
+        monkeypatch.setattr(search_module, "MOVE_SLOTS", slots)
+        s = Search(a, "bfs")
+        out = s.run(Limits(max_nodes=300_000))
+        runs.append((out.nodes, s.D.states[: out.nodes].copy()))
+        for table in (s.D.table,) + ((s.D.next_table,) if s.D.next_table.shape[0] > 1 else ()):
+            if table is s.D.next_table:
+                s._move_table(s.D.table.shape[0])
+                table = s.D.table
+            for node in range(0, out.nodes, 97):
+                row = s.D.states[node]
+                _, found = store.table_find(table, s.D.states, row, kernels.zobrist_hash(row, s.P.kind, s.P.zobrist))
+                assert found == node
+    assert runs[0][0] == runs[1][0] and np.array_equal(runs[0][1], runs[1][1])

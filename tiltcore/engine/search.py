@@ -27,7 +27,7 @@ from .goals import CONFIG, GD, STEP, Goal, empty_goal, evaluate_config, evaluate
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash
-from .store import heap_pop, heap_push, slot_value, table_find, table_rebuild
+from .store import heap_pop, heap_push, slot_value, table_find, table_move, table_put, table_rebuild
 
 if TYPE_CHECKING:  # the planners hand in their Limits; the engine only calls it
     from ..planners.base import Limits
@@ -37,7 +37,9 @@ MODES = {"bfs": BFS, "astar": ASTAR, "greedy": GREEDY}
 CONTINUE, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 OPEN, CLOSED, TERMINAL = 0, 1, 2
 # scalar slots
-NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE = range(8)
+NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED = range(9)
+#: Slots of the old table moved into the next one per pause between chunks.
+MOVE_SLOTS = 1 << 18
 
 Problem = namedtuple(
     "Problem",
@@ -49,7 +51,7 @@ Work = namedtuple(
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
     "masks big",
 )
-Data = namedtuple("Data", "states parent move g h flag table heap")
+Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
     "Caches",
     "lossy_keys lossy_vals shape_table shape_rel shape_reach shape_used",
@@ -127,6 +129,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
     blocked_poly, stack, sizes, child = W.blocked_poly, W.stack, W.sizes, W.child
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
+    next_table = D.next_table
     # the arrays gd_value takes besides those above
     target_cells, dist_x, slide_dist, bit_of = P.target_cells, P.dist_x, P.slide_dist, P.bit_of
     dbuf, psize, pstart, pcells, rel, queue, seen, masks, big = (
@@ -225,6 +228,8 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             if mode != BFS:
                 flag[n] = TERMINAL if term else OPEN
             table[slot] = slot_value(hsh, n)
+            if slot < sc[MOVED]:  # the table is being moved and this slot already was
+                table_put(next_table, table[slot])
             if hv < sc[BEST_H]:
                 sc[BEST_H] = hv
                 sc[BEST_NODE] = n
@@ -377,14 +382,16 @@ class Search:
             np.zeros((cap, a.n), a.dtype), np.zeros(cap, np.int32), np.zeros(cap, np.int8),
             np.zeros(cap if astar else 1, np.int32), np.zeros(cap if astar else 1, np.int32),
             np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.int64), np.zeros(cap if heap else 8, np.int64),
+            np.zeros(1, np.int64),
         )
-        self.sc = np.zeros(8, dtype=np.int64)
+        self.sc = np.zeros(9, dtype=np.int64)
         self.reset(start)
 
     def reset(self, start: np.ndarray | None = None, goal: Goal | None = None) -> None:
         """Forget every node and start again from ``start`` (the arrays are kept)."""
         if goal is not None:
             self.G = goal
+        self.D = self.D._replace(next_table=np.zeros(1, np.int64))
         self.D.table[:] = 0
         self.sc[:] = 0
         self.sc[GOAL] = -1
@@ -416,8 +423,10 @@ class Search:
                     grow[name] = D.states.shape[0] * 2
         if int(self.sc[HEAPSIZE]) + 4 > D.heap.shape[0]:
             grow["heap"] = D.heap.shape[0] * 2
+        moving = D.next_table.shape[0] > 1
         table = D.table.shape[0] * 2 if 10 * (n + 4) > 7 * D.table.shape[0] else 0
-        extra = (sum(_row_bytes(getattr(D, k)) * (cap - getattr(D, k).shape[0]) for k, cap in grow.items()) + 8 * table) / 2**20
+        fresh = 8 * table if table and not moving else 0
+        extra = (sum(_row_bytes(getattr(D, k)) * (cap - getattr(D, k).shape[0]) for k, cap in grow.items()) + fresh) / 2**20
         if self.megabytes() + extra >= limits.max_mb:
             return "budget"  # growing would pass the memory budget
         status = limits.check(n, self.megabytes())
@@ -425,12 +434,37 @@ class Search:
             return status
         for name, cap in grow.items():
             _enlarge(getattr(D, name), cap)
-        if table:
+        if table and moving:
+            self._move_table(D.table.shape[0])  # the move did not keep up: finish it now
+        elif table:
             new_table = np.zeros(table, np.int64)
             table_rebuild(new_table, D.table)
-            D = D._replace(table=new_table)
-        self.D = D
+            self.D = D._replace(table=new_table)
         return None
+
+    def _move_table(self, slots: int, limits: "Limits | None" = None) -> None:
+        """Move the table into one twice its size, ``slots`` old slots at a time.
+
+        Between chunks the loop keeps using the old table; what it inserts in
+        slots already moved it also puts in the new one (search_chunk). The
+        move starts at half load, well before the old table must grow, so
+        no pause between chunks handles more than ``slots`` slots.
+        """
+        D = self.D
+        if D.next_table.shape[0] == 1:
+            size = D.table.shape[0] * 2
+            if limits is not None and self.megabytes() + 8 * size / 2**20 >= limits.max_mb:
+                return  # no room now; a growth will say budget in time
+            D = D._replace(next_table=np.zeros(size, np.int64))
+            self.sc[MOVED] = 0
+        lo = int(self.sc[MOVED])
+        hi = min(lo + slots, D.table.shape[0])
+        table_move(D.next_table, D.table, lo, hi)
+        self.sc[MOVED] = hi
+        if hi == D.table.shape[0]:
+            D = D._replace(table=D.next_table, next_table=np.zeros(1, np.int64))
+            self.sc[MOVED] = 0
+        self.D = D
 
     # -- running --------------------------------------------------------------------
     def _store_root(self, h: int, aux: int, terminal: bool) -> None:
@@ -494,6 +528,8 @@ class Search:
             status = limits.check(int(self.sc[NODES]), self.megabytes())
             if status is not None:
                 return self._outcome(status, limits)
+            if self.D.next_table.shape[0] > 1 or 2 * (int(self.sc[NODES]) + 4) > self.D.table.shape[0]:
+                self._move_table(MOVE_SLOTS, limits)
             limits.report(int(self.sc[NODES]), self.frontier(), self.best_h(), phase)
 
     def run_bounded(self, expansions: int) -> str:
@@ -512,6 +548,8 @@ class Search:
 
     def reserve(self, nodes: int) -> None:
         """Grow the node arrays, heap and table so ``nodes`` nodes fit without a GROW."""
+        if self.D.next_table.shape[0] > 1:
+            self._move_table(self.D.table.shape[0])
         D = self.D
         cap = D.states.shape[0]
         while cap < nodes + 4:

@@ -5,7 +5,7 @@ hash's high 32 bits and ``node + 1`` (0 = free). A probe whose tag matches
 compares the node's stored state, so a lookup is exact whatever the hash.
 A state's home slot comes from the same high bits, so a table twice the
 size is filled from the slots alone, in nearly sequential order, without
-touching the states: growing stays short even with millions of nodes. The
+touching the states, and a slice at a time if need be (``table_move``). The
 heap is a binary min-heap of int64 keys that pack priority and node index.
 """
 
@@ -55,17 +55,27 @@ def table_find(table, states, state, h):
 
 
 @njit(cache=True)
+def table_put(table, v):
+    """Insert slot value ``v`` (its state known to be absent) at its home or after."""
+    mask = table.shape[0] - 1
+    i = home((v >> np.int64(32)) & LOW, table.shape[0])
+    while table[i] != 0:
+        i = (i + 1) & mask
+    table[i] = v
+
+
+@njit(cache=True)
+def table_move(table, old, lo, hi):
+    """Insert the entries of slots ``lo..hi-1`` of table ``old`` into the larger ``table``."""
+    for j in range(lo, hi):
+        if old[j] != 0:
+            table_put(table, old[j])
+
+
+@njit(cache=True)
 def table_rebuild(table, old):
     """Insert every entry of table ``old`` into the empty, larger ``table``."""
-    mask = table.shape[0] - 1
-    for j in range(old.shape[0]):
-        v = old[j]
-        if v == 0:
-            continue
-        i = home((v >> np.int64(32)) & LOW, table.shape[0])
-        while table[i] != 0:
-            i = (i + 1) & mask
-        table[i] = v
+    table_move(table, old, 0, old.shape[0])
 
 
 @njit(cache=True)
