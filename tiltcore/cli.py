@@ -171,6 +171,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise CliError("--options: expected a JSON object")
     if args.shorten is not None:
         options["shorten"] = args.shorten
+    if args.planner in planners.names():
+        # compile or load the kernels before the planner's clock starts
+        from .warm import warm
+
+        took = warm([args.planner])
+        if took > 2 and not args.quiet:
+            print(f"tilt: kernels compiled in {took:.0f} s (once per install)", file=sys.stderr)
     line = ProgressLine(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     try:
         result = planners.solve(
