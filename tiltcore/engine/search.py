@@ -342,6 +342,12 @@ def _row_bytes(arr: np.ndarray) -> int:
     return arr.itemsize * int(np.prod(arr.shape[1:], dtype=np.int64))
 
 
+def _more(rows: int) -> int:
+    """The next capacity of a node array: a quarter more, so that each
+    growth (whose new rows numpy zeroes) stays a short pause."""
+    return rows + max(rows // 4, 16)
+
+
 def _enlarge(arr: np.ndarray, rows: int) -> None:
     """Give ``arr`` ``rows`` rows in place, the new ones zero.
 
@@ -420,9 +426,9 @@ class Search:
         if n + 4 > D.states.shape[0]:
             for name in ("states", "parent", "move", "g", "h", "flag"):
                 if getattr(D, name).shape[0] > 1:  # a length of 1: not used by this mode
-                    grow[name] = D.states.shape[0] * 2
+                    grow[name] = _more(D.states.shape[0])
         if int(self.sc[HEAPSIZE]) + 4 > D.heap.shape[0]:
-            grow["heap"] = D.heap.shape[0] * 2
+            grow["heap"] = _more(D.heap.shape[0])
         moving = D.next_table.shape[0] > 1
         table = D.table.shape[0] * 2 if 10 * (n + 4) > 7 * D.table.shape[0] else 0
         fresh = 8 * table if table and not moving else 0
