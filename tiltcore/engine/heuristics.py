@@ -320,7 +320,7 @@ def evaluate_gd(pos, labels, count, P, W, C):
     fill_occupancy(pos, occ)
     out = gd_value(
         pos, labels, count, occ, P.kind, P.tilings,
-        P.target_cells, P.target_mask, P.dist_x, P.x_key if P.alt_stop else 0, P.slide_dist, P.blocked, P.offs, P.bit_of,
+        P.target_cells, P.target_mask, P.dist_x, P.alt_key, P.slide_dist, P.blocked, P.offs, P.bit_of,
         W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big,
         C.lossy_keys, C.lossy_vals, C.shape_table, C.shape_rel, C.shape_reach, C.shape_used,
     )

@@ -44,7 +44,7 @@ MOVE_SLOTS = 1 << 18
 Problem = namedtuple(
     "Problem",
     "blocked offs kind fixed stick group_start target_mask target_cells bit_of dist_x zobrist "
-    "slide_dist x_key has_seed no_extra alt_stop prune tilings",
+    "slide_dist alt_key has_seed alt_stop prune tilings",
 )
 Work = namedtuple(
     "Work",
@@ -139,7 +139,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
         C.lossy_keys, C.lossy_vals, C.shape_table, C.shape_rel, C.shape_reach, C.shape_used
     )
     tilings = P.tilings
-    alt_key = P.x_key if P.alt_stop else 0
+    alt_key = P.alt_key
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
     assemble_goal = is_gd_goal(G) or G.mode == GD or G.mode == CONFIG
@@ -307,8 +307,7 @@ def tiling_table(a: Arrays, limit: int = 2048, seconds: float = 0.2) -> np.ndarr
 def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Problem:
     """The read-only arrays of a search over instance ``a`` (see :class:`Search`)."""
     n_target = len(a.target_cells)
-    no_extra = a.n == n_target
-    alt = bool(alt_stop and no_extra and not a.has_seed)
+    alt = bool(alt_stop and a.n == n_target and not a.has_seed)
     cells = a.cells
     bit_of = np.full(cells, -1, dtype=np.int64)
     bit_of[a.target_cells] = np.arange(n_target)
@@ -319,8 +318,9 @@ def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Probl
     zobrist = rng.integers(-(2**63), 2**63 - 1, size=(max(len(a.kind_glues), 1), cells), dtype=np.int64)
     return Problem(
         a.blocked, a.offs, a.kind, a.fixed, a.stick, a.group_start, a.target_mask, a.target_cells, bit_of,
-        bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide, shape_key(x_rel, len(x_rel)),
-        a.has_seed, no_extra, alt, prune, tiling_table(a) if prune else no_tilings(a),
+        bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide,
+        shape_key(x_rel, len(x_rel)) if alt else 0,  # X's shape key, 0 without the alternative stop
+        a.has_seed, alt, prune, tiling_table(a) if prune else no_tilings(a),
     )
 
 
