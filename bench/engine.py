@@ -23,7 +23,7 @@ from tiltcore.engine.search import Search
 from tiltcore.planners.base import Limits
 
 HERE = Path(__file__).resolve().parent
-P1 = HERE.parent.parent / "shared" / "instances" / "p1"
+P1 = HERE / "instances" / "p1"
 #: The paper's code, measured on this kind of machine on p1-like instances (issue figures).
 PAPER = {"bfs_nodes_per_s": [3500, 7000], "ggd_solved_share_10s": 0.45}
 
@@ -139,7 +139,7 @@ def markdown(r: dict) -> str:
     lines = [
         "# Search engine benchmark (p1)",
         "",
-        f"{r['instances']} instances of ../shared/instances/p1, one core, Python {r['machine']['python']}, "
+        f"{r['instances']} instances of bench/instances/p1, one core, Python {r['machine']['python']}, "
         f"{r['machine']['cpus']} cores. Node rates are per CPU second of the search process, so they hold on a "
         "shared machine; solve times are wall-clock, and the median load average during the solve runs is given "
         "per planner.",

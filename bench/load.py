@@ -35,7 +35,7 @@ from pathlib import Path
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
-LONG = REPO.parent / "shared" / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
+LONG = REPO / "bench" / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
 FINAL = {"solved", "infeasible", "timeout", "cancelled", "failed"}
 POLL = 0.1
 

@@ -1,7 +1,8 @@
-"""Shared fixtures: where the shared instances and conformance traces live.
+"""Shared fixtures: where the instance sets and the conformance traces live.
 
-The shared folder is the sibling ``../shared`` of the repository root, found
-from this file's location so the tests run from any working directory.
+Both are part of the repository (``bench/instances`` and
+``tests/data/conformance``), found from this file's location so the tests run
+from any working directory. A missing data file is an error, never a skip.
 """
 
 from __future__ import annotations
@@ -14,37 +15,54 @@ import pytest
 
 TESTS = Path(__file__).resolve().parent
 REPO = TESTS.parent
-SHARED = REPO.parent / "shared"
-CONFORMANCE = SHARED / "conformance"
-INSTANCES = SHARED / "instances"
+CONFORMANCE = TESTS / "data" / "conformance"
+INSTANCES = REPO / "bench" / "instances"
 
 if str(TESTS) not in sys.path:  # lets test modules import tests/naive.py
     sys.path.insert(0, str(TESTS))
 
 
+def _require(paths: list[Path], where: Path) -> list[Path]:
+    """``paths``, or a loud error when the folder holds none: the data must be there."""
+    if not paths:
+        raise pytest.UsageError(f"no data files in {where}; the repository should carry them")
+    return paths
+
+
 def conformance_files() -> list[Path]:
-    """Every recorded trace (``*.json`` in ../shared/conformance)."""
-    return sorted(CONFORMANCE.glob("*.json"))
+    """Every recorded trace (``*.json`` in tests/data/conformance)."""
+    return _require(sorted(CONFORMANCE.glob("*.json")), CONFORMANCE)
 
 
 def instance_files() -> list[Path]:
-    """Every instance file in ../shared/instances (manifests left out)."""
-    return sorted(p for p in INSTANCES.rglob("*.json") if p.name != "manifest.json")
+    """Every instance file in bench/instances (manifests left out)."""
+    return _require(sorted(p for p in INSTANCES.rglob("*.json") if p.name != "manifest.json"), INSTANCES)
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    """Parametrize ``conformance_file`` and ``instance_file`` over the shared files."""
+    """Parametrize ``conformance_file`` and ``instance_file`` over the data files."""
     for name, files in (("conformance_file", conformance_files), ("instance_file", instance_files)):
         if name in metafunc.fixturenames:
             paths = files()
-            metafunc.parametrize(name, paths, ids=[str(p.relative_to(SHARED)) for p in paths])
+            metafunc.parametrize(name, paths, ids=[str(p.relative_to(REPO)) for p in paths])
+
+
+def _existing(path: Path) -> Path:
+    """``path`` itself; fails the test (not skips it) when the file is missing."""
+    assert path.exists(), f"{path} is missing from the repository"
+    return path
 
 
 @pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    if not SHARED.is_dir():
-        pytest.skip(f"shared folder {SHARED} not present")
-    return SHARED
+def instances_dir() -> Path:
+    """The instance sets: ``p1``, ``p2``, ``p3`` and ``example.json``."""
+    return _existing(INSTANCES)
+
+
+@pytest.fixture(scope="session")
+def conformance_dir() -> Path:
+    """The conformance traces recorded with the reference simulator."""
+    return _existing(CONFORMANCE)
 
 
 @pytest.fixture
@@ -54,12 +72,12 @@ def trace(conformance_file: Path) -> dict:
 
 
 @pytest.fixture(scope="session")
-def example_path(shared_dir: Path) -> Path:
+def example_path() -> Path:
     """The example board shipped with the reference code."""
-    return shared_dir / "instances" / "example.json"
+    return _existing(INSTANCES / "example.json")
 
 
 @pytest.fixture(scope="session")
-def seed_trace_path(shared_dir: Path) -> Path:
+def seed_trace_path() -> Path:
     """A small trace whose board has a fixed seed."""
-    return shared_dir / "conformance" / "seed-only.json"
+    return _existing(CONFORMANCE / "seed-only.json")

@@ -94,10 +94,10 @@ def test_preset_cells_keep_their_kind() -> None:
         assert t[(0, 0)] == 0
 
 
-def test_tiles_that_join_two_at_once(shared_dir) -> None:
+def test_tiles_that_join_two_at_once(instances_dir) -> None:
     # a T whose top cell is only reachable through cells where glue catches:
     # its tile must wait on its cell while the middle one links both
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_4_30_1_1_fixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "cave_4_30_1_1_fixed_1.json")
     tiling, order = next(iter(building_orders(inst)), (None, None))
     assert order is None
     glues = {c: inst.tiles[0].glues for c in inst.target}

@@ -72,8 +72,8 @@ def test_generate_set_writes_the_grid(capsys, tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["seed-only", "dense11", "gen2"])
 @pytest.mark.parametrize("to", ["reference", "native"])
-def test_replay_json_matches_the_recorded_final_frame(capsys, tmp_path: Path, shared_dir: Path, name: str, to: str) -> None:
-    trace = json.loads((shared_dir / "conformance" / f"{name}.json").read_text())
+def test_replay_json_matches_the_recorded_final_frame(capsys, tmp_path: Path, conformance_dir: Path, name: str, to: str) -> None:
+    trace = json.loads((conformance_dir / f"{name}.json").read_text())
     path = tmp_path / "inst.json"
     formats.save(formats.from_data(trace["instance"]), path, to=to)
     code, out, err = run(capsys, "replay", path, "--moves", trace["moves"], "--json")

@@ -109,22 +109,22 @@ def test_bfs_distance_ignores_blocked_cells() -> None:
     assert d[a.cell(1, 0)] == 1 and d[a.cell(3, 0)] == -1
 
 
-def test_stored_node_costs_are_compact(shared_dir) -> None:
+def test_stored_node_costs_are_compact(instances_dir) -> None:
     from tiltcore import formats
     from tiltcore.planners.base import Limits
 
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_6_40_3_2_fixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "maze_6_40_3_2_fixed_1.json")
     s = Search(compile_instance(inst), "bfs")
     s.run(Limits(timeout=30, max_nodes=200_000))
     assert s.bytes_per_node() < 100
 
 
-def test_reach_maps_agree_with_a_translation_search(shared_dir) -> None:
+def test_reach_maps_agree_with_a_translation_search(instances_dir) -> None:
     """Each exact reach map bit equals a direct search for a slide into X."""
     from tiltcore import formats
     from tiltcore.planners.base import Limits
 
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_30_3_1_notfixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "cave_6_30_3_1_notfixed_1.json")
     a = compile_instance(inst)
     s = Search(a, "greedy")
     s.run(Limits(max_nodes=20_000))
@@ -145,13 +145,13 @@ def test_reach_maps_agree_with_a_translation_search(shared_dir) -> None:
             assert bit == found
 
 
-def test_a_full_reach_map_pool_changes_nothing(shared_dir) -> None:
+def test_a_full_reach_map_pool_changes_nothing(instances_dir) -> None:
     """Shapes beyond the pool fall back to the lossy cache with the same values."""
     from tiltcore import formats
     from tiltcore.engine.search import new_caches
     from tiltcore.planners.base import Limits
 
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_30_3_1_notfixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "cave_6_30_3_1_notfixed_1.json")
     a = compile_instance(inst)
     runs = []
     for caches in (None, new_caches(a, 16, pool=1)):
@@ -194,13 +194,13 @@ def test_tiling_table_lists_every_bonded_tiling() -> None:
         assert got == want
 
 
-def test_moving_the_table_a_slice_at_a_time_loses_no_state(shared_dir, monkeypatch) -> None:
+def test_moving_the_table_a_slice_at_a_time_loses_no_state(instances_dir, monkeypatch) -> None:
     """Growing the table in slices between chunks keeps every stored state findable."""
     from tiltcore import formats
     from tiltcore.engine import search as search_module
     from tiltcore.planners.base import Limits
 
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_5_30_0_2_notfixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "maze_5_30_0_2_notfixed_1.json")
     a = compile_instance(inst)
     runs = []
     for slots in (1 << 12, 1 << 30):

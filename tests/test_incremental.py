@@ -48,29 +48,29 @@ def test_dfp_refuses_an_instance_without_a_seed() -> None:
 @pytest.mark.parametrize(
     "file", ["maze_6_40_0_1_fixed_1", "cave_5_20_1_3_fixed_1", "maze_6_30_1_3_fixed_1"],
 )
-def test_seed_instances_of_p1(shared_dir, name: str, file: str) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+def test_seed_instances_of_p1(instances_dir, name: str, file: str) -> None:
+    inst = formats.load(instances_dir / "p1" / f"{file}.json")
     r = planners.solve(inst, name, timeout=30)
     assert r.status == "solved" and r.verified
 
 
 @pytest.mark.parametrize("file", ["cave_4_40_0_3_notfixed_1", "maze_5_20_1_1_notfixed_1", "cave_6_20_0_1_notfixed_1"])
-def test_mmpt_builds_and_slides_into_place_without_a_seed(shared_dir, file: str) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+def test_mmpt_builds_and_slides_into_place_without_a_seed(instances_dir, file: str) -> None:
+    inst = formats.load(instances_dir / "p1" / f"{file}.json")
     r = planners.solve(inst, "mmpt", timeout=30)
     assert r.status == "solved" and r.verified
 
 
-def test_dfp_lets_two_tiles_join_at_once_where_one_cannot(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_4_30_1_1_fixed_1.json")
+def test_dfp_lets_two_tiles_join_at_once_where_one_cannot(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p1" / "cave_4_30_1_1_fixed_1.json")
     r = planners.solve(inst, "dfp", timeout=30)
     assert r.status == "solved" and r.verified
 
 
-def test_a_cell_no_tile_can_reach_proves_infeasibility(shared_dir) -> None:
+def test_a_cell_no_tile_can_reach_proves_infeasibility(instances_dir) -> None:
     # the last cell of the target is a dead end behind a cell next to the seed,
     # where every tile's glue sticks: no tile can ever get in
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_20_1_1_fixed_1.json")
+    inst = formats.load(instances_dir / "p1" / "cave_6_20_1_1_fixed_1.json")
     r = planners.solve(inst, "dfp", timeout=30)
     assert r.status == "infeasible" and "reach" in r.reason
 
@@ -83,8 +83,8 @@ def test_no_tiling_proves_infeasibility() -> None:
         assert r.status == "infeasible"
 
 
-def test_step_limits_are_respected(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+def test_step_limits_are_respected(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     r = planners.solve(inst, "mmpt", timeout=1.0)
     assert r.status == "timeout" and r.seconds < 3.0
     r = planners.solve(inst, "mmp", timeout=5.0, max_mb=40)

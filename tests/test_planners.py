@@ -151,9 +151,9 @@ def test_already_assembled_needs_no_moves() -> None:
 
 
 @pytest.fixture(scope="module")
-def hard_instance(shared_dir) -> Instance:
+def hard_instance(instances_dir) -> Instance:
     """A p1 instance that bfs cannot finish in a second."""
-    return formats.load(shared_dir / "instances" / "p1" / "maze_6_40_3_2_fixed_1.json")
+    return formats.load(instances_dir / "p1" / "maze_6_40_3_2_fixed_1.json")
 
 
 def test_deadline_stops_the_search(hard_instance: Instance) -> None:
@@ -185,8 +185,8 @@ def test_progress_reports_arrive(hard_instance: Instance) -> None:
 
 
 @pytest.mark.parametrize("to", ["reference", "native"])
-def test_solves_instances_read_from_both_formats(shared_dir, tmp_path, to: str) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_3_20_1_2_fixed_1.json")
+def test_solves_instances_read_from_both_formats(instances_dir, tmp_path, to: str) -> None:
+    inst = formats.load(instances_dir / "p1" / "maze_3_20_1_2_fixed_1.json")
     path = tmp_path / "i.json"
     formats.save(inst, path, to=to)
     r = planners.solve(formats.load(path), "gd", timeout=30)

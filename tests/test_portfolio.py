@@ -36,8 +36,8 @@ def test_auto_solves_and_verifies(seed: bool, extra: bool) -> None:
 
 
 @pytest.mark.parametrize("file", ["cave_4_30_1_1_fixed_1", "maze_5_30_0_2_notfixed_1", "maze_6_40_3_2_fixed_1"])
-def test_auto_on_p1(shared_dir, file: str) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+def test_auto_on_p1(instances_dir, file: str) -> None:
+    inst = formats.load(instances_dir / "p1" / f"{file}.json")
     r = planners.solve(inst, "auto", timeout=10)
     assert r.status == "solved" and r.verified and r.seconds < 10 + 1.5
 
@@ -50,8 +50,8 @@ def test_auto_proves_an_unsolvable_instance_infeasible() -> None:
 
 
 @pytest.mark.parametrize("timeout", [1.0, 3.0])
-def test_auto_returns_within_its_time_limit(shared_dir, timeout: float) -> None:
-    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+def test_auto_returns_within_its_time_limit(instances_dir, timeout: float) -> None:
+    inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     r = planners.solve(inst, "auto", timeout=timeout)
     assert r.seconds < timeout + 1.5
     assert r.status in ("solved", "timeout")
@@ -59,8 +59,8 @@ def test_auto_returns_within_its_time_limit(shared_dir, timeout: float) -> None:
         assert r.verified
 
 
-def test_auto_can_be_cancelled(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p2" / "cave_13_120_5_5_notfixed_1.json")
+def test_auto_can_be_cancelled(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     flag = threading.Event()
     threading.Timer(0.5, flag.set).start()
     r = planners.solve(inst, "auto", timeout=60, stop=flag.is_set)

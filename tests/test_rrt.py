@@ -18,23 +18,23 @@ def test_rrt_finds_verified_plans_on_small_boards(seed: bool, extra: bool) -> No
 
 
 @pytest.mark.parametrize("file", ["maze_3_30_0_3_notfixed_1", "cave_5_20_0_2_fixed_1", "maze_4_20_1_3_notfixed_1"])
-def test_rrt_on_p1_keeps_memory_small(shared_dir, file: str) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / f"{file}.json")
+def test_rrt_on_p1_keeps_memory_small(instances_dir, file: str) -> None:
+    inst = formats.load(instances_dir / "p1" / f"{file}.json")
     r = planners.solve(inst, "rrt", timeout=20)
     assert r.status == "solved" and r.verified
     assert 0 < r.peak_mb < 8
     assert r.extra["tree"] >= 1
 
 
-def test_rrt_stops_at_its_deadline_with_a_small_tree(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "cave_6_20_1_1_fixed_1.json")
+def test_rrt_stops_at_its_deadline_with_a_small_tree(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p1" / "cave_6_20_1_1_fixed_1.json")
     r = planners.solve(inst, "rrt", timeout=1.5)
     assert r.status == "timeout" and r.seconds < 3.0
     assert r.peak_mb < 8
 
 
-def test_rrt_is_repeatable_for_one_random_seed(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_3_40_0_1_fixed_1.json")
+def test_rrt_is_repeatable_for_one_random_seed(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p1" / "maze_3_40_0_1_fixed_1.json")
     one = planners.solve(inst, "rrt", timeout=20, options={"seed": 3})
     two = planners.solve(inst, "rrt", timeout=20, options={"seed": 3})
     assert one.status == two.status == "solved"

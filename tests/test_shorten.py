@@ -70,15 +70,15 @@ def test_a_plan_is_cut_where_it_first_assembles() -> None:
     assert Shortener(inst).cut_loops("EEE" + "EW") == "EEE"
 
 
-def test_windows_turn_a_long_slide_into_a_short_one(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_3_40_0_1_fixed_1.json")
+def test_windows_turn_a_long_slide_into_a_short_one(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p1" / "maze_3_40_0_1_fixed_1.json")
     plan = planners.solve(inst, "dfp", timeout=10).moves
     short = shorten(inst, plan, Limits(timeout=10))
     assert verify(inst, short) and len(short) < len(plan)
 
 
-def test_shortening_stops_at_its_deadline(shared_dir) -> None:
-    inst = formats.load(shared_dir / "instances" / "p1" / "maze_6_40_3_2_fixed_1.json")
+def test_shortening_stops_at_its_deadline(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p1" / "maze_6_40_3_2_fixed_1.json")
     plan = planners.solve(inst, "dfp", timeout=10).moves
     short = shorten(inst, plan, Limits(timeout=0.2))
     assert verify(inst, short) and len(short) <= len(plan)

@@ -5,7 +5,7 @@ client, a real ``tilt serve`` on a free loopback port, and small instances.
 fixtures are registered by conftest.py.)
 
 Instances: ``tiny`` (two tiles, solved by one step W) is written here by
-hand; ``long_instance`` is a 40x40 board with 9 tiles from ../shared that
+hand; ``long_instance`` is a 40x40 board with 9 tiles from bench/instances that
 ``bfs`` cannot finish within these tests, for jobs that must still be running.
 """
 
@@ -37,8 +37,8 @@ from fastapi.testclient import TestClient  # noqa: E402
 from app.main import create_app  # noqa: E402
 from app.settings import Settings  # noqa: E402
 
-SHARED = REPO.parent / "shared"
-LONG = SHARED / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
+INSTANCES = REPO / "bench" / "instances"
+LONG = INSTANCES / "p1" / "cave_6_40_3_2_fixed_1.json"
 
 RUNNING = ("queued", "running")
 #: The plugin with planners that misbehave on purpose (tilt_test_planners.py).
@@ -66,8 +66,6 @@ def seeded_doc() -> dict:
 
 @pytest.fixture(scope="session")
 def long_doc() -> dict:
-    if not LONG.exists():
-        pytest.skip(f"{LONG} is missing")
     return json.loads(LONG.read_text())
 
 

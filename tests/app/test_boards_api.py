@@ -6,11 +6,11 @@ import json
 
 import pytest
 
-from service_support import SHARED, create_board, tiny_doc
+from service_support import INSTANCES, create_board, tiny_doc
 from tiltcore import formats
 from tiltcore.sim import replay
 
-EXAMPLE = SHARED / "instances" / "example.json"
+EXAMPLE = INSTANCES / "example.json"
 
 
 def test_create_native_board_answers_201_with_location(shared_client):
@@ -25,8 +25,6 @@ def test_create_native_board_answers_201_with_location(shared_client):
 
 
 def test_reference_board_round_trips_in_both_formats(shared_client):
-    if not EXAMPLE.exists():
-        pytest.skip("no shared example instance")
     original = formats.load(EXAMPLE)
     r = shared_client.post("/api/boards", content=EXAMPLE.read_bytes(), headers={"content-type": "application/json"})
     assert r.status_code == 201, r.text

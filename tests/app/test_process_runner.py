@@ -31,8 +31,6 @@ def tiny():
 
 @pytest.fixture(scope="module")
 def big():
-    if not LONG.exists():
-        pytest.skip("no shared instance")
     return formats.loads(LONG.read_text())
 
 
