@@ -19,6 +19,9 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Mapping, Sequence
 
+import numpy as np
+
+from .engine.orders import MAX_TILES, Deconstructor
 from .model import VECTORS, Cell, Glue, GlueRules, Instance
 
 Glues = tuple[Glue, Glue, Glue, Glue]
@@ -158,6 +161,15 @@ class BuildingOrders:
         self.box = (min(xs) - 1, min(ys) - 1, max(xs) + 1, max(ys) + 1)  # X's rectangle grown by one
         self._completable: dict[int, bool] = {self.full: True}
         self._removable: dict[tuple[int, int], bool] = {}
+        self._fast: Deconstructor | None = None
+        if 1 <= n <= MAX_TILES:
+            def catches(i: int, j: int, d: int) -> bool:
+                return rules.sticks(self.glues[j][d], self.glues[i][OPPOSITE[d]])
+
+            self._fast = Deconstructor(self.cells, self.bonded, catches, walls, self.seed)
+            self._whole = self.connected(self.full)
+        #: Checks one search down from X may make before it counts as failed.
+        self.budget = 200_000
 
     # -- the two conditions of a removal ----------------------------------------------
     def connected(self, mask: int) -> bool:
@@ -181,6 +193,8 @@ class BuildingOrders:
         Cells of the rest block the path, and so do cells next to a rest tile
         whose facing glue would catch tile ``i`` (its start cell excepted).
         """
+        if self._fast is not None:
+            return self._fast.escapes(rest, i)
         taken = {self.cells[j] for j in range(len(self.cells)) if rest >> j & 1}
         glue = self.glues[i]
         catching = set()
@@ -213,7 +227,9 @@ class BuildingOrders:
         hit = self._removable.get(key)
         if hit is None:
             rest = mask & ~(1 << i)
-            if rest == 0:
+            if self._fast is not None:
+                hit = self._fast.removable(mask, i)
+            elif rest == 0:
                 hit = self.seed is None or self.seed == i
             elif self.seed == i:
                 hit = False
@@ -228,7 +244,10 @@ class BuildingOrders:
         hit = self._removable.get(key)
         if hit is None:
             rest = mask & ~(1 << i) & ~(1 << j)
-            hit = (
+            if self._fast is not None:
+                hit = self.bonded[i] >> j & 1 == 1 and self._fast.pair_removable(mask, i, j)
+            else:
+                hit = (
                 rest != 0 and self.seed not in (i, j) and self.connected(rest)
                 and self.escapes(rest, i) and self.escapes(rest, j)
             )
@@ -237,13 +256,55 @@ class BuildingOrders:
 
     # -- building orders ------------------------------------------------------------------
     def completable(self, mask: int) -> bool:
-        """True if X can be built up from the tiles in ``mask`` (X deconstructs down to them)."""
+        """True if X can be built up from the tiles in ``mask`` (X deconstructs down to them).
+
+        Up to 63 tiles, a compiled depth-first search removes tiles from X
+        until ``mask`` is left (engine/orders.py); a search past
+        :attr:`budget` checks counts as failed, which only hides orders.
+        """
         hit = self._completable.get(mask)
         if hit is None:
             _check_deadline(self.deadline)
-            hit = any(self.completable(mask | self.bits(g)) for g in self._grow(mask))
+            if self._fast is not None:
+                hit = self._down_to(mask)
+            else:
+                hit = any(self.completable(mask | self.bits(g)) for g in self._grow(mask))
             self._completable[mask] = hit
         return hit
+
+    def priorities(self, keep: int) -> np.ndarray:
+        """Tiles in the order a search down to ``keep`` tries to remove them.
+
+        Farthest from ``keep`` (in steps between X's cells) first, so X is
+        peeled from the outside in and each removal leaves the others'
+        ways out open.
+        """
+        n = len(self.cells)
+        dist = [-1] * n
+        todo = [i for i in range(n) if keep >> i & 1]
+        for i in todo:
+            dist[i] = 0
+        for i in todo:
+            x, y = self.cells[i]
+            for dx, dy in STEPS:
+                j = self.index.get((x + dx, y + dy))
+                if j is not None and dist[j] < 0:
+                    dist[j] = dist[i] + 1
+                    todo.append(j)
+        return np.array(sorted(range(n), key=lambda i: (-dist[i], i)), np.int64)
+
+    def _down_to(self, mask: int) -> bool:
+        if not self._whole:
+            return False
+        assert self._fast is not None
+        code, removals = self._fast.down_to(mask, self.priorities(mask), self.budget, self.pairs)
+        if code != 1:
+            return False
+        cur = self.full
+        for group in removals:  # every set on the way down is completable too
+            cur &= ~self.bits(group)
+            self._completable[cur] = True
+        return True
 
     @staticmethod
     def bits(group: tuple[int, ...]) -> int:
