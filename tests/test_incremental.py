@@ -13,26 +13,33 @@ INCREMENTAL = ("mmp", "mmpt", "dfp")
 SMALL = [i for i in TINY if len(i.target) > 1]
 
 
+#: What the incremental planners honestly give up on (status ``failed``) among
+#: the small instances: tiny14 has a plan (7 steps, ESWWENE) that no building
+#: order realises, because a step may not let the tiles outside S bond; the
+#: others have no plan, which no tiling test can prove (a tiling exists, the
+#: board keeps it from forming).
+GIVES_UP = {"tiny14", "tiny6", "tiny10", "tiny25", "tiny33", "tiny51", "tiny53", "tiny55", "tiny57"}
+GIVE_UP_REASON = "no building order could be realised on this board"
+
+
 @pytest.mark.parametrize("inst", SMALL, ids=[i.name for i in SMALL])
 def test_plans_verify_and_infeasible_is_never_wrong(inst: Instance) -> None:
-    best = None
+    best = brute_force(inst)
     for name in INCREMENTAL:
         if name == "dfp" and not inst.has_seed:
             continue
         r = planners.solve(inst, name, timeout=20)
-        assert r.status in ("solved", "infeasible", "failed"), (name, r)
-        if r.status == "solved":
-            assert r.verified and verify(inst, r.moves)
-        if r.status == "infeasible":
-            best = brute_force(inst) if best is None else best
-            assert best is None, (name, r.reason)
+        if inst.name in GIVES_UP:
+            assert (r.status, r.reason, r.moves) == ("failed", GIVE_UP_REASON, ""), (name, r)
+        elif best is None:
+            assert r.status == "infeasible" and "no tiling" in r.reason, (name, r)
+        else:
+            assert r.status == "solved" and r.verified and verify(inst, r.moves), (name, r)
+            assert r.length == len(r.moves) >= best
 
 
-@pytest.mark.parametrize("name", INCREMENTAL)
-@pytest.mark.parametrize("seed", [False, True])
+@pytest.mark.parametrize(("name", "seed"), [(n, s) for n in INCREMENTAL for s in (False, True) if s or n != "dfp"])
 def test_two_sticky_tiles_meet_at_the_target(name: str, seed: bool) -> None:
-    if name == "dfp" and not seed:
-        pytest.skip("dfp needs a seed")
     inst = line_instance(extra=True, seed=seed)
     r = planners.solve(inst, name, timeout=20)
     assert r.status == "solved" and r.verified
@@ -83,6 +90,7 @@ def test_no_tiling_proves_infeasibility() -> None:
         assert r.status == "infeasible"
 
 
+@pytest.mark.slow
 def test_step_limits_are_respected(instances_dir) -> None:
     inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     r = planners.solve(inst, "mmpt", timeout=1.0)

@@ -22,7 +22,8 @@ def test_the_portfolio_depends_on_the_instance() -> None:
     assert schedule(seeded)[0][0] == "dfp"
     assert schedule(loose)[0][0] == "mmpt"
     for plan in (schedule(seeded), schedule(loose)):
-        assert plan[-1][0] in ("ggd", "bfs")  # a complete search comes last
+        name, share = plan[-1]  # a complete search comes last, with all the time left
+        assert planners.REGISTRY[name].complete and share == 1.0
 
 
 @pytest.mark.parametrize("seed", [False, True])
@@ -52,11 +53,10 @@ def test_auto_proves_an_unsolvable_instance_infeasible() -> None:
 @pytest.mark.parametrize("timeout", [1.0, 3.0])
 def test_auto_returns_within_its_time_limit(instances_dir, timeout: float) -> None:
     inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    # no planner of the portfolio solves this instance within 30 s, so auto must give up in time
     r = planners.solve(inst, "auto", timeout=timeout)
     assert r.seconds < timeout + 1.5
-    assert r.status in ("solved", "timeout")
-    if r.status == "solved":
-        assert r.verified
+    assert r.status == "timeout" and r.moves == "" and not r.verified
 
 
 def test_auto_can_be_cancelled(instances_dir) -> None:
@@ -64,7 +64,8 @@ def test_auto_can_be_cancelled(instances_dir) -> None:
     flag = threading.Event()
     threading.Timer(0.5, flag.set).start()
     r = planners.solve(inst, "auto", timeout=60, stop=flag.is_set)
-    assert r.status in ("cancelled", "solved") and r.seconds < 5
+    # unsolved within 30 s by any planner of the portfolio: only the stop flag can end it this soon
+    assert r.status == "cancelled" and r.moves == "" and r.seconds < 5
 
 
 def test_shortening_can_be_turned_off() -> None:
