@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 from pathlib import Path
 
@@ -75,7 +76,10 @@ def test_reference_output_has_what_the_reference_reader_needs(example_path: Path
     assert len(b["concrete"]) == b["width"] and all(len(c) == b["height"] for c in b["concrete"])
     for t in b["tiles"] + ref["target_shape"]["tiles"]:
         assert set(t) >= {"x", "y", "color", "glues"} and len(t["glues"]) == 4
-    assert b["glueRules"]["class"] in ("GlueRules", "ReflexiveGlueRules")
+    assert b["glueRules"]["class"] == "GlueRules"  # the example's rules are plain ones
+    inst = formats.load(example_path)
+    reflexive = dataclasses.replace(inst, glue_rules=dataclasses.replace(inst.glue_rules, reflexive=True))
+    assert formats.to_reference(reflexive)["board"]["glueRules"]["class"] == "ReflexiveGlueRules"
     rules = {tuple(r) for r in b["glueRules"]["rules"]}
     assert all((r[1], r[0]) in rules for r in rules), "each rule is written in both orders"
 

@@ -180,8 +180,12 @@ def test_node_limit(hard_instance: Instance) -> None:
 
 def test_progress_reports_arrive(hard_instance: Instance) -> None:
     seen = []
-    planners.solve(hard_instance, "bfs", timeout=1.2, progress=seen.append)
-    assert seen and seen[-1].nodes > 0 and seen[-1].phase is not None
+    r = planners.solve(hard_instance, "bfs", timeout=1.2, progress=seen.append)
+    assert r.status == "timeout" and seen and seen[0].nodes > 0
+    for a, b in zip(seen, seen[1:]):
+        assert a.nodes <= b.nodes and a.elapsed <= b.elapsed
+    assert all(0 <= p.frontier <= p.nodes <= r.nodes and p.phase == "" for p in seen)
+    assert seen[-1].elapsed <= r.seconds
 
 
 @pytest.mark.parametrize("to", ["reference", "native"])
@@ -202,6 +206,6 @@ def test_no_extra_tiles_uses_the_alternative_stop_and_stays_optimal() -> None:
     inst = line_instance()
     best = brute_force(inst)
     r = planners.solve(inst, "gd", timeout=30)
-    assert r.length == best
+    assert (r.status, r.length, r.verified) == ("solved", best, True)
     r = planners.solve(inst, "ggd", timeout=30)
     assert r.status == "solved" and r.verified
