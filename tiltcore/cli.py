@@ -1,4 +1,4 @@
-"""The ``tilt`` command: generate, show, replay, convert, solve, bench, report, serve.
+"""The ``tilt`` command: generate, show, replay, render, convert, solve, bench, report, serve.
 
 Bad input ends with one line on stderr naming the file, the field and the
 problem, and exit status 2.
@@ -89,9 +89,14 @@ def cmd_show(args: argparse.Namespace) -> int:
 # -- replay -------------------------------------------------------------------------
 
 
-def replay_summary(instance: Instance, moves: str, full_tilt: bool = False) -> dict:
-    """The configuration after ``moves`` in the replay --json contract."""
-    frames = replay(instance, moves, full_tilt)
+def replay_summary(instance: Instance, moves: str | list, full_tilt: bool = False) -> dict:
+    """The configuration after ``moves`` (a move script, or expanded moves) in the replay --json contract.
+
+    ``moved`` has one entry per expanded move.
+    """
+    from .moves import expand, replay as replay_moves
+
+    frames = replay_moves(instance, expand(moves) if isinstance(moves, str) else moves, full_tilt)
     last = frames[-1]
     return {
         "tiles": [
@@ -105,18 +110,118 @@ def replay_summary(instance: Instance, moves: str, full_tilt: bool = False) -> d
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from .moves import expand, play
+
     inst = _load(args.file)
-    moves = parse_moves(args.moves or "")
+    moves = expand(args.moves or "")
     summary = replay_summary(inst, moves, args.tilt)
     if args.json:
         print(json.dumps(summary))
     else:
         sim = Simulator(inst)
-        for m in moves:
-            (sim.tilt if args.tilt else sim.step)(m)
+        play(sim, moves, args.tilt)
         print(render(inst, sim))
         idle = sum(1 for m in summary["moved"] if not m)
         print(f"{len(moves)} moves, {idle} moved nothing; {'assembled' if summary['assembled'] else 'not assembled'}")
+    return 0
+
+
+# -- render (pictures and animations) ------------------------------------------------------
+
+
+def _job_solution(url: str, token: str | None) -> tuple[dict, str]:
+    """A job's solution from the service: the reply and the URL it came from.
+
+    ``url`` is the job (``.../api/jobs/7``), its solution route, or its viewer page (``.../viewer/job/7``).
+    """
+    import re
+
+    import httpx
+
+    url = url.rstrip("/")
+    m = re.match(r"^(https?://[^/]+)(?:/.*)?/viewer/job/(\d+)$", url)
+    if m:
+        url = f"{m.group(1)}/api/jobs/{m.group(2)}"
+    if not re.match(r"^https?://", url):
+        raise CliError(f"--job: {url!r} is not an http(s) URL of a job (http://HOST:PORT/api/jobs/ID)")
+    sol_url = url if url.endswith("/solution") else f"{url}/solution"
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    try:
+        r = httpx.get(sol_url, headers=headers, timeout=30)
+    except httpx.HTTPError as e:
+        raise CliError(f"--job: {sol_url}: {e}") from None
+    if r.status_code != 200:
+        try:
+            detail = r.json().get("detail", r.text)
+        except ValueError:
+            detail = r.text.strip()[:200]
+        raise CliError(f"--job: {sol_url}: {r.status_code} {detail}")
+    body = r.json()
+    if not isinstance(body, dict) or not isinstance(body.get("moves"), str):
+        raise CliError(f"--job: {sol_url}: the reply has no moves")
+    return body, sol_url
+
+
+def _job_board(sol_url: str, board_id: int, token: str | None) -> Instance:
+    import httpx
+
+    base = sol_url.split("/api/", 1)[0]
+    url = f"{base}/api/boards/{board_id}/instance"
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    try:
+        r = httpx.get(url, headers=headers, timeout=60)
+    except httpx.HTTPError as e:
+        raise CliError(f"--job: {url}: {e}") from None
+    if r.status_code != 200:
+        raise CliError(f"--job: {url}: {r.status_code} {r.text.strip()[:200]}")
+    return formats.from_data(r.json())
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    import os
+
+    from . import render as R
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in (".png", ".svg", ".gif", ".mp4"):
+        raise CliError(f"-o: {args.output!r}: the name must end in .png, .svg, .gif or .mp4")
+    if args.moves is not None and args.job:
+        raise CliError("--moves, --job: give one of them, not both")
+    moves = args.moves or ""
+    inst = _load(args.file) if args.file else None
+    if args.job:
+        token = args.token or os.environ.get("TILT_TOKEN")
+        sol, sol_url = _job_solution(args.job, token)
+        moves = sol["moves"]
+        if inst is None:
+            inst = _job_board(sol_url, int(sol["board_id"]), token)
+        if sol.get("tiles"):
+            inst = inst.with_positions([tuple(c) for c in sol["tiles"]])
+    if inst is None:
+        raise CliError("FILE: an instance file is needed (or --job URL, whose board is then fetched)")
+    bar = None
+    progress = None
+    if suffix in (".gif", ".mp4") and not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=0, unit="frame", desc=Path(args.output).name, file=sys.stderr, leave=False,
+                   disable=not sys.stderr.isatty())
+
+        def progress(done: int, total: int) -> None:
+            if bar.total != total:
+                bar.total = total
+            bar.update(done - bar.n)
+    try:
+        info = R.render_file(inst, args.output, moves, full_tilt=args.tilt, width=args.width, fps=args.fps,
+                             smooth=args.smooth, start=args.start, end=args.end, progress=progress)
+    except R.RenderError as e:
+        raise CliError(f"--{e.field}: {e.problem}" if e.field != "output" else f"-o: {e.problem}") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        what = f"{info['frames']} frames" if info["frames"] > 1 else "1 picture"
+        print(f"wrote {args.output} ({what}, steps {info['steps'][0]}-{info['steps'][1]})", file=sys.stderr)
     return 0
 
 
@@ -262,9 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.set_defaults(fn=cmd_solve)
 
-    r = sub.add_parser("replay", help="play a move string and print the configuration it leads to")
+    r = sub.add_parser("replay", help="play a move string and print the configuration it leads to",
+                       description="Play moves from the instance's start and print the configuration they lead to."
+                       " --moves takes a move script: letters N, E, S, W are steps, a letter followed by * is a"
+                       " full tilt (N* steps north until nothing moves), (...) groups moves, and x<count> after a"
+                       " letter, a tilt or a group repeats it: 'Nx3' is NNN, '(NE)x5 S*' is NENENENENE then a"
+                       " full tilt south. Spaces and commas are ignored; case does not matter.")
     r.add_argument("file")
-    r.add_argument("--moves", default="", help="a string over N, E, S, W")
+    r.add_argument("--moves", default="", help="a move script, e.g. NNEW or '(NESW)x5 S* Wx2'")
     r.add_argument("--tilt", action="store_true", help="each move is a full tilt instead of one step")
     r.add_argument("--json", action="store_true", help="print tiles, polyominoes, assembled, moved as JSON")
     r.set_defaults(fn=cmd_replay)
@@ -274,6 +384,26 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--moves", default="", help="play these moves first")
     sh.add_argument("--tilt", action="store_true", help="each move is a full tilt")
     sh.set_defaults(fn=cmd_show)
+
+    rd = sub.add_parser("render", help="draw a board or a plan as PNG, SVG, GIF or MP4",
+                        description="Draw the board as the viewer shows it. .png and .svg show the configuration"
+                        " after the moves (or at step --end); .gif and .mp4 play the plan, one frame per step with"
+                        " the step counter drawn in. Moves come from --moves (a move script, as in tilt replay) or"
+                        " from a solved job of the service (--job URL; FILE may then be left out and the job's"
+                        " board is fetched).")
+    rd.add_argument("file", nargs="?", help="instance file (optional with --job)")
+    rd.add_argument("--moves", help="a move script, e.g. NNEW or '(NESW)x5 S*'")
+    rd.add_argument("--job", metavar="URL", help="a job of the service: http://HOST:PORT/api/jobs/ID (or its viewer page)")
+    rd.add_argument("--token", help="access token for --job (default: $TILT_TOKEN)")
+    rd.add_argument("-o", "--output", required=True, help="OUT.png, OUT.svg, OUT.gif or OUT.mp4")
+    rd.add_argument("--tilt", action="store_true", help="each move is a full tilt")
+    rd.add_argument("--fps", type=float, default=4.0, help="frames per second of an animation (1-60, default 4)")
+    rd.add_argument("--width", type=int, help="picture width in pixels, about (default 800 for pictures, 640 for animations)")
+    rd.add_argument("--smooth", type=int, default=0, metavar="N", help="N in-between frames per step: tiles slide (default 0)")
+    rd.add_argument("--start", type=int, help="first step shown in an animation (default 0, the start)")
+    rd.add_argument("--end", type=int, help="last step shown (default: the last move)")
+    rd.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary line")
+    rd.set_defaults(fn=cmd_render)
 
     c = sub.add_parser("convert", help="convert between the native and the 2023 reference format")
     c.add_argument("file")
