@@ -5,10 +5,16 @@ without anything from ``tiltcore.engine``. It keeps the bonds as an explicit
 set of tile pairs (bonds are permanent), derives polyominoes from them, and
 decides which polyominoes are blocked by repeating the rule until nothing
 changes. The fast simulator must agree with it on every step.
+
+Below the simulator: plain versions of what the heuristics and goals compute
+(distance maps, the target area, Hausdorff distances, the whole state graph
+of a small instance with every state's true distance to the goal), so the
+compiled kernels can be checked against them.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 from tiltcore.model import Instance
@@ -164,3 +170,144 @@ class NaiveSim:
     def assembled(self, target) -> bool:
         target = set(map(tuple, target))
         return any({self.pos[i] for i in g} == target for g in self.polyominoes())
+
+
+# -- plain versions of the heuristics' ingredients ---------------------------------
+
+Cell = tuple[int, int]
+
+
+def distances(inst: Instance, sources, open_sources: bool = True) -> dict[Cell, int]:
+    """Shortest-path steps over open cells from the nearest of ``sources``.
+
+    ``open_sources``: the sources themselves count as open even on a wall or
+    just off the board (as a destination of an incremental step may be).
+    Cells not reached are absent.
+    """
+    board = inst.board
+    out: dict[Cell, int] = {}
+    todo: deque = deque()
+    for c in sources:
+        c = tuple(c)
+        if (open_sources or board.is_open(*c)) and c not in out:
+            out[c] = 0
+            todo.append(c)
+    while todo:
+        x, y = todo.popleft()
+        for dx, dy in VEC.values():
+            n = (x + dx, y + dy)
+            if n not in out and board.is_open(*n):
+                out[n] = out[(x, y)] + 1
+                todo.append(n)
+    return out
+
+
+def with_walls(inst: Instance, dist: dict[Cell, int]) -> dict[Cell, int]:
+    """``dist`` plus every wall (or off-board cell) beside an open cell: 1 + its nearest open neighbour."""
+    out = dict(dist)
+    b = inst.board
+    for y in range(-1, b.height + 1):
+        for x in range(-1, b.width + 1):
+            if b.is_open(x, y):
+                continue
+            near = [dist[(x + dx, y + dy)] for dx, dy in VEC.values() if b.is_open(x + dx, y + dy) and (x + dx, y + dy) in dist]
+            if near:
+                out[(x, y)] = min(near) + 1
+    return out
+
+
+def translations_into_target(inst: Instance) -> set[Cell]:
+    """Offsets by which the target shape, slid over open cells only, can be moved from its place."""
+    board = inst.board
+    cells = list(inst.target)
+    seen = {(0, 0)}
+    todo = deque([(0, 0)])
+    while todo:
+        ox, oy = todo.popleft()
+        for dx, dy in VEC.values():
+            o = (ox + dx, oy + dy)
+            if o not in seen and all(board.is_open(x + o[0], y + o[1]) for x, y in cells):
+                seen.add(o)
+                todo.append(o)
+    return seen
+
+
+def target_area(inst: Instance) -> set[Cell]:
+    """Every cell the target shape covers at some place it can slide to (MMPT's area A)."""
+    return {(x + ox, y + oy) for ox, oy in translations_into_target(inst) for x, y in inst.target}
+
+
+def mmp_value(d: int, t: Cell, x: Cell) -> int:
+    """h_MMP for a tile at ``t``, destination ``x`` and shortest-path distance ``d``: ceil((d - d1) / 2) + d1."""
+    d1 = abs(t[0] - x[0]) + abs(t[1] - x[1])
+    return -(-(d - d1) // 2) + d1
+
+
+def hausdorff(inst: Instance, a: list[Cell], b: list[Cell]) -> float:
+    """Hausdorff distance between two placements of the instance's tiles (in tile order).
+
+    Distances are shortest paths over open cells between tiles of one kind;
+    ``inf`` when some tile has no tile of its kind it can reach.
+    """
+    kinds = [t.kind for t in inst.tiles]
+    worst = 0.0
+    for one, other in ((a, b), (b, a)):
+        for i, c in enumerate(one):
+            d = distances(inst, [c], open_sources=False)
+            near = [d[tuple(other[j])] for j in range(len(other)) if kinds[j] == kinds[i] and tuple(other[j]) in d]
+            worst = max(worst, min(near) if near else float("inf"))
+    return worst
+
+
+@dataclass
+class StateGraph:
+    """Every configuration reachable from an instance's start by steps.
+
+    ``states[k]`` is a configuration (tile cells in the instance's order),
+    ``edges`` the pairs ``(k, k2)`` of one moving step, ``goal[k]`` the fewest
+    steps from ``states[k]`` to the target assembled (None: never).
+    """
+
+    states: list[tuple[Cell, ...]]
+    edges: list[tuple[int, int]]
+    goal: list[int | None]
+
+
+def state_graph(inst: Instance, limit: int = 20_000) -> StateGraph:
+    """Explore every configuration reachable from the start (breadth first), then the distances back from the goal."""
+    start = NaiveSim.from_instance(inst)
+    target = inst.target_set
+    index = {(tuple(start.pos), frozenset(start.bonds)): 0}
+    sims = [start]
+    edges = []
+    k = 0
+    while k < len(sims):
+        sim = sims[k]
+        for m in "NESW":
+            nxt = NaiveSim(sim.width, sim.height, sim.walls, sim.glues, sim.fixed, sim.pairs, sim.reflexive,
+                           list(sim.pos), set(sim.bonds))
+            if not nxt.step(m):
+                continue
+            key = (tuple(nxt.pos), frozenset(nxt.bonds))
+            if key not in index:
+                index[key] = len(sims)
+                sims.append(nxt)
+                assert len(sims) <= limit, "instance too large for the naive state graph"
+            edges.append((k, index[key]))
+        k += 1
+    back: list[list[int]] = [[] for _ in sims]
+    for u, v in edges:
+        back[v].append(u)
+    goal: list[int | None] = [None] * len(sims)
+    todo = deque()
+    for k, sim in enumerate(sims):
+        if sim.assembled(target):
+            goal[k] = 0
+            todo.append(k)
+    while todo:
+        v = todo.popleft()
+        for u in back[v]:
+            if goal[u] is None:
+                goal[u] = goal[v] + 1
+                todo.append(u)
+    return StateGraph([tuple(s.pos) for s in sims], edges, goal)
