@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tiltcore.model import Board, GlueRules, Instance, Tile
-from tiltcore.moves import MoveScriptError, expand, plain, replay, to_string
+from tiltcore.moves import MoveScriptError, TooLong, expand, plain, replay, to_string
 from tiltcore.sim import MoveError, Simulator
 from tiltcore.sim import replay as sim_replay
 
@@ -51,12 +51,13 @@ def test_repeats_groups_and_tilts() -> None:
     ("NE(", 2, "never closed"),
     ("N)", 1, "closes no group"),
     ("N3", 1, "x before it"),
-    ("Nx", 1, "count"),
+    ("Nx", 1, "x<count>"),
+    ("NXS", 1, "'X' is not one of N, E, S, W"),
     ("Nx0", 2, "at least 1"),
     ("*N", 0, "follows a direction"),
     ("(N)*", 3, "not a group"),
     ("NEQ", 2, "'Q'"),
-    ("x2", 0, "follows a move"),
+    ("x2", 0, "repeats it"),
 ])
 def test_errors_name_the_position_and_the_problem(script: str, index: int, words: str) -> None:
     with pytest.raises(MoveScriptError) as e:
@@ -68,8 +69,9 @@ def test_errors_name_the_position_and_the_problem(script: str, index: int, words
 
 
 def test_a_huge_expansion_is_refused_before_it_is_built() -> None:
-    with pytest.raises(MoveScriptError, match="more than 1000 moves"):
+    with pytest.raises(TooLong, match="more than 1000 moves") as e:
         expand("((NESW)x1000)x1000000000", limit=1000)
+    assert e.value.limit == 1000
     assert len(expand("(NESW)x250", limit=1000)) == 1000
 
 

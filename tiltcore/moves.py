@@ -47,6 +47,14 @@ class MoveScriptError(MoveError):
         self.script = script
 
 
+class TooLong(MoveScriptError):
+    """A script that expands to more than ``limit`` moves."""
+
+    def __init__(self, script: str, index: int, problem: str, limit: int):
+        super().__init__(script, index, problem)
+        self.limit = limit
+
+
 @dataclass
 class _Group:
     items: list  # of (_Group | Move, count)
@@ -106,14 +114,14 @@ class _Parser:
             elif ch.isdigit():
                 raise self.fail(f"a repeat count is written with an x before it, right after the move or group (Nx{ch}, (NE)x{ch})")
             elif ch.lower() == REPEAT_MARK:
-                raise self.fail("'x' (repeat) follows a move or a group")
+                raise self.fail(f"{ch!r} is not one of N, E, S, W; x<count> after a move or a group repeats it (Nx3)")
             else:
                 raise self.fail(f"{ch!r} is not one of N, E, S, W, '*', '(', ')' or x<count>")
             count = self.count()
             out.items.append((item, count))
             out.length += size * count
             if out.length > self.limit:
-                raise self.fail(f"the script expands to more than {self.limit} moves", at)
+                raise TooLong(self.s, at, f"the script expands to more than {self.limit} moves", self.limit)
 
     def count(self) -> int:
         if self.peek().lower() != REPEAT_MARK:
@@ -124,7 +132,7 @@ class _Parser:
         while self.i < len(self.s) and self.s[self.i].isdigit():
             self.i += 1
         if self.i == start:
-            raise self.fail("'x' needs a count of repeats right after it (x3)", at)
+            raise self.fail(f"{self.s[at]!r} is not one of N, E, S, W; x<count> after a move or a group repeats it (Nx3)", at)
         n = int(self.s[start:self.i])
         if n < 1:
             raise self.fail("a repeat count is at least 1", start)
