@@ -6,6 +6,7 @@ a message naming the variable, instead of surfacing later as a 500.
 
 from __future__ import annotations
 
+import ipaddress
 import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -56,6 +57,12 @@ class Settings:
     job_max_mb: float = 2048.0
     job_grace: float = 3.0
     job_nice: int = 10
+    # who may do what (app/auth.py) and fair use
+    api_tokens: Path | None = None
+    allow_open: bool = False
+    max_active_jobs: int = 100
+    create_rate: float = 20.0
+    create_burst: int = 100
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: Any) -> "Settings":
@@ -81,6 +88,11 @@ class Settings:
             "max_moves": _get(env, "TILT_MAX_MOVES", int, 20000, 1),
             "job_grace": _get(env, "TILT_JOB_GRACE", float, 3.0, 0.0),
             "job_nice": _get(env, "TILT_JOB_NICE", int, 10, 0, 19),
+            "api_tokens": Path(t) if (t := _get(env, "TILT_API_TOKENS", str, "").strip()) else None,
+            "allow_open": _get(env, "TILT_ALLOW_OPEN", _flag, False),
+            "max_active_jobs": _get(env, "TILT_MAX_ACTIVE_JOBS", int, 100, 0),
+            "create_rate": _get(env, "TILT_CREATE_RATE", float, 20.0, 0.0),
+            "create_burst": _get(env, "TILT_CREATE_BURST", int, 100, 1),
         }
         share = 0.75 * total_ram_mb() / values["workers"]
         values["job_max_mb"] = _get(env, "TILT_JOB_MAX_MB", float, max(256.0, min(share, 16384.0)), 16.0)
@@ -94,6 +106,16 @@ class Settings:
     def client_host(self) -> str:
         """The host name a client on this machine uses to reach the service."""
         return "127.0.0.1" if self.host in ("", "0.0.0.0", "::") else self.host
+
+    @property
+    def loopback(self) -> bool:
+        """True if the service listens on this machine's loopback interface only."""
+        if self.host == "localhost":
+            return True
+        try:
+            return ipaddress.ip_address(self.host.strip("[]")).is_loopback
+        except ValueError:
+            return False
 
     @property
     def api_url(self) -> str:

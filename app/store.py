@@ -19,10 +19,11 @@ from typing import Any, Iterable, Iterator
 
 from tiltcore import formats
 from tiltcore.model import Instance
+from tiltcore.result import JOB_ENDS, JOB_STATES
 
 #: Terminal job states; a job in one of them never changes again.
-FINAL = ("solved", "infeasible", "timeout", "cancelled", "failed")
-STATUSES = ("queued", "running", *FINAL)
+FINAL = JOB_ENDS
+STATUSES = JOB_STATES
 #: Times a job may start; one interrupted more often is failed ``interrupted``.
 MAX_ATTEMPTS = 2
 
@@ -74,12 +75,27 @@ MIGRATIONS: list[str] = [
     );
     CREATE INDEX progress_job ON progress(job_id, at);
     """,
+    # 2: who submitted a job: the token's name (null without tokens) and the key fair use counts by
+    """
+    ALTER TABLE jobs ADD COLUMN token_name TEXT;
+    ALTER TABLE jobs ADD COLUMN owner TEXT;
+    CREATE INDEX jobs_owner ON jobs(owner, status);
+    """,
 ]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
 class StoreError(RuntimeError):
     """A database the service cannot use (say, written by a newer version)."""
+
+
+class TooManyActive(Exception):
+    """One submitter already has as many queued or running jobs as it may."""
+
+    def __init__(self, active: int, limit: int):
+        super().__init__(f"{active} of your jobs are queued or running, the most one submitter may have")
+        self.active = active
+        self.limit = limit
 
 
 class QueueFull(Exception):
@@ -257,18 +273,36 @@ class Store:
         start: list | None,
         max_nodes: int | None,
         max_queue: int,
+        token_name: str | None = None,
+        owner: str | None = None,
+        max_active: int = 0,
     ) -> dict:
-        """Queue a job, or raise QueueFull when ``max_queue`` jobs already wait."""
+        """Queue a job, or raise QueueFull when ``max_queue`` jobs already wait.
+
+        ``owner`` is who fair use counts the job against: with ``max_active``
+        above 0, TooManyActive when that many of its jobs are queued or running.
+        """
         with self._tx() as c:
             queued = c.execute("SELECT COUNT(*) FROM jobs WHERE status = 'queued'").fetchone()[0]
             if queued >= max_queue:
                 raise QueueFull(queued, max_queue)
+            if max_active > 0 and owner is not None:
+                active = self.active_jobs(owner, c)
+                if active >= max_active:
+                    raise TooManyActive(active, max_active)
             cur = c.execute(
-                "INSERT INTO jobs (board_id, planner, timeout_s, max_nodes, options, start, status, created)"
-                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?)",
-                (board_id, planner, timeout_s, max_nodes, _dumps(options), _dumps(start), time.time()),
+                "INSERT INTO jobs (board_id, planner, timeout_s, max_nodes, options, start, status, created,"
+                " token_name, owner) VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
+                (board_id, planner, timeout_s, max_nodes, _dumps(options), _dumps(start), time.time(),
+                 token_name, owner),
             )
         return self.get_job(int(cur.lastrowid))  # type: ignore[return-value]
+
+    def active_jobs(self, owner: str, conn: sqlite3.Connection | None = None) -> int:
+        """Queued or running jobs of ``owner``."""
+        return int((conn or self.conn()).execute(
+            "SELECT COUNT(*) FROM jobs WHERE owner = ? AND status IN ('queued', 'running')", (owner,)
+        ).fetchone()[0])
 
     def get_job(self, job_id: int) -> dict | None:
         row = self.conn().execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
@@ -327,6 +361,16 @@ class Store:
                     (time.time(), _dumps(worker), row[0]),
                 )
         return self.get_job(int(row[0])) if row is not None else None
+
+    def cancel_requested(self, job_ids: Iterable[int]) -> set[int]:
+        """Those of ``job_ids`` whose cancel was asked for (perhaps by another process)."""
+        ids = list(job_ids)
+        if not ids:
+            return set()
+        rows = self.conn().execute(
+            f"SELECT id FROM jobs WHERE cancel_requested = 1 AND id IN ({', '.join('?' * len(ids))})", ids
+        ).fetchall()
+        return {int(r[0]) for r in rows}
 
     def set_worker(self, job_id: int, worker: dict) -> None:
         self._write("UPDATE jobs SET worker = ? WHERE id = ?", (_dumps(worker), job_id))
