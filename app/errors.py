@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from typing import Any, Iterable
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -98,11 +99,42 @@ async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
     return error_response(exc.status, [(exc.field, exc.problem)], exc.headers)
 
 
-async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+def allowed_methods(request: Request, fallback: str = "") -> list[str]:
+    """Every method the OpenAPI document lists for this request's path, and OPTIONS.
+
+    (A router answers 405 from the first route whose path matches, which knows
+    its own method only; the document knows them all.)
+    """
+    table = getattr(request.app.state, "allow_table", None)
+    if table is None:
+        table = []
+        for template, ops in request.app.openapi().get("paths", {}).items():
+            pattern = re.compile("^" + re.sub(r"\\{[^/]+?\\}", "[^/]+", re.escape(template)) + "$")
+            table.append((pattern, {m.upper() for m in ops if m.upper() in _ORDER}))
+        request.app.state.allow_table = table
+    methods: set[str] = set()
+    for pattern, ops in table:
+        if pattern.match(request.url.path):
+            methods |= ops
+    if not methods:
+        methods = {m.strip() for m in fallback.split(",") if m.strip()}
+    if methods:
+        methods.add("OPTIONS")
+    return sorted(methods, key=_ORDER.index)
+
+
+_ORDER = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS", "TRACE")
+
+
+async def _http_error(request: Request, exc: StarletteHTTPException) -> Response:
+    if exc.status_code == 405:
+        allow = ", ".join(allowed_methods(request, (getattr(exc, "headers", None) or {}).get("Allow", "")))
+        if request.method == "OPTIONS":  # what may be done here: the methods, no error
+            return Response(status_code=204, headers={"Allow": allow})
+        return error_response(405, [("method", f"{request.method} is not allowed on {request.url.path}; allowed: {allow}")],
+                              {"Allow": allow})
     if exc.status_code == 404:
         items = [("path", f"no such resource: {request.url.path}")]
-    elif exc.status_code == 405:
-        items = [("method", f"{request.method} is not allowed on {request.url.path}")]
     else:
         items = [("request", str(exc.detail))]
     return error_response(exc.status_code, items, getattr(exc, "headers", None))

@@ -24,6 +24,7 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from . import __version__
 from .api import api
 from .api.deps import Context, ViewerLinks
+from .auth import AuthGate, RedactTokens, Tokens, load_tokens
 from .errors import BodyLimit, install
 from .jobs import create_executor
 from .settings import Settings, SettingsError
@@ -59,11 +60,11 @@ def _viewer_module(settings: Settings) -> Any:
     return viewer if hasattr(viewer, "Viewer") else None
 
 
-def _start_viewer(module: Any, settings: Settings) -> Any:
+def _start_viewer(module: Any, settings: Settings, token: str | None = None) -> Any:
     if module is None:
         return None
     try:
-        v = module.Viewer(settings.api_url, settings.host, settings.viewer_port)
+        v = module.Viewer(settings.api_url, settings.host, settings.viewer_port, token=token)
         v.start()
         return v
     except Exception:  # the API runs without a viewer rather than not at all
@@ -97,7 +98,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     store = Store(s.db).open()
     executor = create_executor(s, store)
     executor.start()
-    viewer = _start_viewer(app.state.viewer_module, s)
+    viewer = _start_viewer(app.state.viewer_module, s, app.state.viewer_token)
     router = getattr(viewer, "router", None)
     if isinstance(router, APIRouter) and not app.state.viewer_router:
         app.include_router(router)
@@ -152,13 +153,72 @@ def _openapi(app: FastAPI) -> dict:
     spec = json.loads(text)
     for name in ("HTTPValidationError", "ValidationError"):
         spec["components"]["schemas"].pop(name, None)
+    _integer_bounds(spec)
+    _state_limits(spec, app.state.settings)
+    if app.state.tokens is not None:
+        spec["components"]["securitySchemes"] = {"bearer": {"type": "http", "scheme": "bearer",
+                                                            "description": "a token from the service's tokens file"}}
+        for path, ops in spec.get("paths", {}).items():
+            if path.startswith("/api/") and path != "/api/health":
+                for op in ops.values():
+                    op["security"] = [{"bearer": []}]
     app.openapi_schema = spec
     return spec
 
 
+def _integer_bounds(node: Any) -> None:
+    """Bounds of integer parameters as integers (the document builder writes them as floats, and 2**63-1
+    as a float is 2**63, a number the store cannot hold)."""
+    from .api.deps import MAX_ID
+
+    if isinstance(node, list):
+        for item in node:
+            _integer_bounds(item)
+        return
+    if not isinstance(node, dict):
+        return
+    if node.get("type") == "integer":
+        for key in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+            value = node.get(key)
+            if isinstance(value, float):
+                node[key] = MAX_ID if value >= MAX_ID else -MAX_ID - 1 if value <= -MAX_ID - 1 else int(value)
+    for value in node.values():
+        _integer_bounds(value)
+
+
+def _state_limits(spec: dict, s: Settings) -> None:
+    """Write the limits this service enforces into the schemas of its request bodies."""
+    comps = spec["components"]["schemas"]
+
+    def prop(model: str, name: str) -> dict:
+        node = comps.get(model, {}).get("properties", {}).get(name, {})
+        for branch in node.get("anyOf", ()):  # ``X | None``: the non-null branch
+            if branch.get("type") not in (None, "null"):
+                return branch
+        return node
+
+    def cells(node: dict) -> None:
+        node["maxItems"] = s.max_tiles
+        for item in node.get("items", {}).get("prefixItems", ()):
+            item["maximum"] = s.max_side - 1
+
+    prop("JobCreate", "timeout_s")["maximum"] = s.max_timeout
+    cells(prop("JobCreate", "tiles"))
+    cells(prop("SimulateRequest", "tiles"))
+    prop("SimulateRequest", "moves")["maxLength"] = s.max_moves
+    prop("GenerateParams", "size")["maximum"] = s.max_side
+    prop("GenerateParams", "target_size")["maximum"] = s.max_tiles
+    prop("GenerateParams", "extra")["maximum"] = max(0, s.max_tiles - 1)
+
+
 def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
-    """The FastAPI application for ``settings`` (default: from the environment)."""
+    """The FastAPI application for ``settings`` (default: from the environment).
+
+    Raises :class:`SettingsError` for a planner module that does not import
+    and for a tokens file that cannot be used (naming the file and the line).
+    """
     settings = settings or Settings.from_env()
+    tokens: Tokens | None = load_tokens(settings.api_tokens) if settings.api_tokens else None
     for name in settings.planner_modules:  # plugins register planners in the API and in the workers
         try:
             importlib.import_module(name)
@@ -174,8 +234,12 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     app.state.settings = settings
     app.state.announce = announce
     app.state.ctx = None
+    app.state.tokens = tokens
+    # The viewer reads and submits through the API like any client: with tokens it gets one of its own.
+    app.state.viewer_token = tokens.add_internal("viewer", "write").secret if tokens is not None else None
     install(app)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    app.add_middleware(AuthGate, tokens=tokens)  # outermost: 401 before anything reads the request
     app.include_router(api)
     app.state.viewer_module = _viewer_module(settings)
     router = getattr(app.state.viewer_module, "router", None)
@@ -204,6 +268,15 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     return app
 
 
+def open_door(settings: Settings) -> str | None:
+    """Why the service must not start as configured (listening beyond loopback for anyone), or None."""
+    if settings.loopback or settings.api_tokens is not None or settings.allow_open:
+        return None
+    return (f"TILT_HOST={settings.host} is reachable from other machines and no tokens are set, so anyone could"
+            " delete every board; set TILT_API_TOKENS to a tokens file (NAME ROLE TOKEN per line), or"
+            " TILT_ALLOW_OPEN=1 if an open service is meant")
+
+
 def serve(host: str | None = None, port: int | None = None) -> int:
     """Run the service in the foreground until interrupted; print its URLs first."""
     import uvicorn
@@ -215,11 +288,17 @@ def serve(host: str | None = None, port: int | None = None) -> int:
         if port is not None:
             overrides["port"] = port
         settings = Settings.from_env(**overrides)
+        refusal = open_door(settings)
+        if refusal:
+            print(f"tilt serve: {refusal}", file=sys.stderr)
+            return 2
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
         app = create_app(settings, announce=True)
     except SettingsError as e:
         print(f"tilt serve: {e}", file=sys.stderr)
         return 2
+    # Request lines may carry a viewer sign-in link (?token=...): never into the log.
+    logging.getLogger("uvicorn.access").addFilter(RedactTokens())
     config = uvicorn.Config(
         app, host=settings.host, port=settings.port, log_level="info",
         access_log=settings.access_log, timeout_graceful_shutdown=5,

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 JobStatus = Literal["queued", "running", "solved", "infeasible", "timeout", "cancelled", "failed"]
-Cell = tuple[int, int]
+#: Largest id the store can hold (SQLite integers are 64-bit).
+MAX_ID = 2**63 - 1
+#: Largest board side any setting allows; the service's own limit is in the OpenAPI document and /api/health.
+SIDE_CAP = 1000
+Coord = Annotated[int, Field(ge=0, le=SIDE_CAP - 1)]
+Cell = tuple[Coord, Coord]
 
 
 class Strict(BaseModel):
@@ -40,17 +45,17 @@ class GenerateParams(Strict):
     """Parameters of the random instance generator (paper, Sec. IV-A)."""
 
     board: Literal["cave", "maze"] = "cave"
-    size: int = Field(20, description="board edge length")
-    target_size: int = Field(4, description="tiles in the target shape")
-    extra: int = Field(0, ge=0, description="tiles beyond the target's")
-    glues: int = Field(1, ge=1, description="number of glue labels")
+    size: int = Field(20, ge=5, le=SIDE_CAP, description="board edge length (at most the service's max_side)")
+    target_size: int = Field(4, ge=1, le=SIDE_CAP * SIDE_CAP, description="tiles in the target shape")
+    extra: int = Field(0, ge=0, le=SIDE_CAP * SIDE_CAP, description="tiles beyond the target's")
+    glues: int = Field(1, ge=1, le=26, description="number of glue labels")
     fixed: bool = Field(False, description="a fixed seed tile inside the target")
-    seed: int = Field(0, description="random seed: same parameters and seed, same instance")
+    seed: int = Field(0, ge=-MAX_ID - 1, le=MAX_ID, description="random seed: same parameters and seed, same instance")
 
 
 class GenerateRequest(Strict):
     generate: GenerateParams
-    name: str | None = None
+    name: str | None = Field(None, max_length=200)
 
 
 class Links(BaseModel):
@@ -87,7 +92,8 @@ class BoardPage(BaseModel):
 
 
 class SimulateRequest(Strict):
-    moves: str = Field(description="moves over N, E, S, W (spaces and commas ignored, case folded)")
+    moves: str = Field(description="moves over N, E, S, W (spaces and commas ignored, case folded); at most the "
+                       "service's max_moves characters, and frames x tiles at most 2,000,000")
     mode: Literal["step", "tilt"] = Field("step", description="`step`: one cell per move; `tilt`: until nothing moves")
     tiles: list[Cell] | None = Field(
         None, description="start positions `[x, y]` per tile, in the board's tile order (default: the board's own)"
@@ -116,7 +122,7 @@ class SimulateResponse(BaseModel):
 
 
 class JobCreate(Strict):
-    board_id: int
+    board_id: int = Field(ge=1, le=MAX_ID)
     planner: str | None = Field(None, description="a name from /api/planners (default: the service's default planner)")
     timeout_s: float | None = Field(None, gt=0, description="seconds the planner may run (default and limit: see /api/health)")
     options: dict[str, Any] = Field(default_factory=dict, description="planner options")
@@ -125,7 +131,7 @@ class JobCreate(Strict):
         description="solve from this configuration: start positions `[x, y]` per tile in the board's tile order "
         "(default: the board's own); frames and solution then start there",
     )
-    max_nodes: int | None = Field(None, gt=0, description="stop with a budget failure after storing this many nodes")
+    max_nodes: int | None = Field(None, gt=0, le=MAX_ID, description="stop with a budget failure after storing this many nodes")
 
 
 class Progress(BaseModel):
@@ -157,6 +163,7 @@ class Job(BaseModel):
     max_nodes: int | None
     status: JobStatus
     reason: str | None
+    token_name: str | None = Field(None, description="the name of the token that submitted the job (null without tokens)")
     attempts: int = Field(description="times the job was started (a restart may run it again once)")
     cancel_requested: bool
     queue_position: int | None = Field(None, description="1 = next to start (queued jobs only)")
@@ -192,7 +199,23 @@ class JobFrames(BaseModel):
     job_id: int
     board_id: int
     moves: str
+    offset: int = Field(description="index of the first frame in `frames` (0 = the start)")
+    total: int = Field(description="frames of the whole plan (moves + 1)")
     frames: list[Frame]
+
+
+class Snapshot(BaseModel):
+    at: float
+    nodes: int | None = None
+    frontier: int | None = None
+    best_h: float | None = None
+    elapsed: float | None = None
+    phase: str | None = None
+
+
+class ProgressHistory(BaseModel):
+    job_id: int
+    snapshots: list[Snapshot]
 
 
 # -- planners and health ----------------------------------------------------------------

@@ -17,7 +17,8 @@ from tiltcore.sim import MoveError, parse_moves, replay
 
 from .. import schemas
 from ..errors import ApiError, field_name, not_found
-from .deps import Ctx, Context, Limit, Offset, next_page
+from ..auth import need
+from .deps import BoardId, Creator, Ctx, Context, Limit, Offset, answers, next_page
 
 router = APIRouter(prefix="/boards", tags=["boards"])
 
@@ -103,6 +104,8 @@ def apply_start(inst: Instance, tiles: list | None, field: str = "tiles") -> Ins
 
 
 def check_moves(moves: str, ctx: Context, tiles: int) -> str:
+    if len(moves) > ctx.settings.max_moves:
+        raise ApiError(422, "moves", f"{len(moves)} characters; at most {ctx.settings.max_moves}")
     try:
         clean = parse_moves(moves)
     except MoveError as e:
@@ -180,11 +183,11 @@ def _generate(ctx: Context, data: dict) -> tuple[Instance, dict]:
 
 @router.post(
     "", status_code=201, response_model=schemas.BoardSummary, openapi_extra=_CREATE_BODY,
-    responses={400: {"model": schemas.Error}, 413: {"model": schemas.Error}, 415: {"model": schemas.Error},
-               422: {"model": schemas.Error}},
-    summary="Create a board from an instance document or from generator parameters",
+    responses={201: {"headers": {"Location": {"description": "the new board", "schema": {"type": "string"}}}},
+               **answers(400, 413, 415, 422, 429)},
+    summary="Create a board from an instance document or from generator parameters (role write)",
 )
-async def create_board(request: Request, response: Response, ctx: Ctx) -> dict:
+async def create_board(request: Request, response: Response, ctx: Ctx, caller: Creator) -> dict:
     raw = await request.body()
     ctype = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
     if ctype and ctype != "application/json" and not ctype.endswith("+json"):
@@ -231,7 +234,8 @@ def _create(ctx: Context, data: dict) -> dict:
     return ctx.store.add_board(inst, source, generator)
 
 
-@router.get("", response_model=schemas.BoardPage, summary="List boards, oldest first")
+@router.get("", response_model=schemas.BoardPage, responses=answers(422), dependencies=[need("read")],
+            summary="List boards, oldest first (role read)")
 async def list_boards(ctx: Ctx, offset: Offset = 0, limit: Limit = 50) -> dict:
     rows, total = ctx.store.list_boards(offset, limit)
     return {"items": [board_out(r, ctx) for r in rows], "total": total, "offset": offset, "limit": limit,
@@ -249,16 +253,17 @@ async def _document_of(inst: Instance, format: str) -> dict:
     return await run_in_threadpool(_document, inst, format)
 
 
-@router.get("/{board_id}", response_model=schemas.BoardDetail, responses={404: {"model": schemas.Error}},
-            summary="Fetch a board with its instance in either format")
-async def get_board(board_id: int, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
+@router.get("/{board_id}", response_model=schemas.BoardDetail, responses=answers(404, 422),
+            dependencies=[need("read")], summary="Fetch a board with its instance in either format (role read)")
+async def get_board(board_id: BoardId, ctx: Ctx, format: Format = Query("native", description="native or reference")) -> dict:
     row, inst = await _load(ctx, board_id)
     return {**board_out(row, ctx), "format": format, "instance": await _document_of(inst, format)}
 
 
-@router.get("/{board_id}/instance", responses={200: {"content": {"application/json": {}}}, 404: {"model": schemas.Error}},
-            summary="The board's instance document alone (a file `tilt` reads)")
-async def get_instance(board_id: int, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
+@router.get("/{board_id}/instance",
+            responses={200: {"content": {"application/json": {"schema": {"type": "object"}}}}, **answers(404, 422)},
+            dependencies=[need("read")], summary="The board's instance document alone (a file `tilt` reads; role read)")
+async def get_instance(board_id: BoardId, ctx: Ctx, format: Format = Query("native")) -> JSONResponse:
     _row, inst = await _load(ctx, board_id)
     return JSONResponse(await _document_of(inst, format))
 
@@ -270,9 +275,9 @@ async def _load(ctx: Context, board_id: int) -> tuple[dict, Instance]:
     return await run_in_threadpool(load_board, ctx, board_id, "board_id")
 
 
-@router.delete("/{board_id}", status_code=204, responses={404: {"model": schemas.Error}},
-               summary="Delete a board and its jobs (running ones are cancelled)")
-def delete_board(board_id: int, ctx: Ctx) -> Response:
+@router.delete("/{board_id}", status_code=204, responses=answers(404, 422), dependencies=[need("admin")],
+               summary="Delete a board and its jobs (running ones are cancelled; role admin)")
+def delete_board(board_id: BoardId, ctx: Ctx) -> Response:
     if ctx.store.get_board(board_id) is None:
         raise not_found("board_id", "board", board_id)
     for job_id in ctx.store.board_jobs(board_id, ("queued", "running")):
@@ -283,9 +288,9 @@ def delete_board(board_id: int, ctx: Ctx) -> Response:
 
 
 @router.post("/{board_id}/simulate", response_model=schemas.SimulateResponse,
-             responses={404: {"model": schemas.Error}, 422: {"model": schemas.Error}},
-             summary="Play a move string on the board (steps or full tilts) and get every frame")
-def simulate(board_id: int, body: schemas.SimulateRequest, ctx: Ctx) -> JSONResponse:
+             responses=answers(400, 404, 413, 415, 422), dependencies=[need("read")],
+             summary="Play a move string on the board (steps or full tilts) and get every frame (role read: it changes nothing)")
+def simulate(board_id: BoardId, body: schemas.SimulateRequest, ctx: Ctx) -> JSONResponse:
     _row, inst = load_board(ctx, board_id, "board_id")
     inst = apply_start(inst, body.tiles)
     moves = check_moves(body.moves, ctx, len(inst.tiles))

@@ -16,9 +16,10 @@ from tiltcore.planners import PlannerError
 
 from .. import schemas
 from ..errors import ApiError, not_found
-from ..store import FINAL, QueueFull
+from ..auth import need
+from ..store import FINAL, QueueFull, TooManyActive
 from .boards import FRAME_BUDGET, apply_start, frames, load_board
-from .deps import Context, Ctx, Limit, Offset, next_page
+from .deps import MAX_ID, Creator, Context, Ctx, JobId, Limit, Offset, answers, next_page
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -45,6 +46,7 @@ def job_out(job: dict, ctx: Context, position: int | None = None) -> dict:
         "max_nodes": job["max_nodes"],
         "status": job["status"],
         "reason": job["reason"],
+        "token_name": job.get("token_name"),
         "attempts": job["attempts"],
         "cancel_requested": job["cancel_requested"],
         "queue_position": position,
@@ -93,9 +95,10 @@ def _solved(job: dict) -> dict:
 
 
 @router.post("", status_code=202, response_model=schemas.Job,
-             responses={404: {"model": schemas.Error}, 422: {"model": schemas.Error}, 429: {"model": schemas.Error}},
-             summary="Submit a solve job; poll the Location it answers with")
-async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx) -> dict:
+             responses={202: {"headers": {"Location": {"description": "the new job", "schema": {"type": "string"}}}},
+                        **answers(400, 404, 413, 415, 422, 429)},
+             summary="Submit a solve job; poll the Location it answers with (role write)")
+async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: Creator) -> dict:
     s = ctx.settings
     planner = body.planner if body.planner is not None else planners.DEFAULT_PLANNER
     timeout = body.timeout_s if body.timeout_s is not None else s.default_timeout
@@ -112,9 +115,12 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx) -> dict:
         job = ctx.store.add_job(
             body.board_id, planner, float(timeout), body.options,
             [list(c) for c in body.tiles] if body.tiles is not None else None, body.max_nodes, s.max_queue,
+            token_name=caller.name, owner=caller.key, max_active=s.max_active_jobs,
         )
     except QueueFull as e:
         raise ApiError(429, "queue", f"{e}; retry later", headers={"Retry-After": "5"}) from None
+    except TooManyActive as e:
+        raise ApiError(429, "jobs", f"{e} ({e.limit}); retry once one has ended", headers={"Retry-After": "10"}) from None
     ctx.executor.notify()
     response.headers["Location"] = f"/api/jobs/{job['id']}"
     return _present(ctx, job)
@@ -123,10 +129,11 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx) -> dict:
 # -- read ---------------------------------------------------------------------------------
 
 
-@router.get("", response_model=schemas.JobPage, summary="List jobs, oldest first, filtered by board and status")
+@router.get("", response_model=schemas.JobPage, responses=answers(422), dependencies=[need("read")],
+            summary="List jobs, oldest first, filtered by board and status (role read)")
 async def list_jobs(
     ctx: Ctx,
-    board_id: int | None = None,
+    board_id: Annotated[int | None, Query(ge=1, le=MAX_ID, description="only this board's jobs")] = None,
     status: Annotated[list[schemas.JobStatus] | None, Query(description="one or more statuses")] = None,
     offset: Offset = 0,
     limit: Limit = 50,
@@ -138,29 +145,28 @@ async def list_jobs(
     return {"items": [job_out(r, ctx) for r in rows], "total": total, "offset": offset, "limit": limit, "next": nxt}
 
 
-@router.get("/{job_id}", response_model=schemas.Job, responses={404: {"model": schemas.Error}},
-            summary="A job: status, live progress, result summary")
-async def get_job(job_id: int, ctx: Ctx) -> dict:
+@router.get("/{job_id}", response_model=schemas.Job, responses=answers(404, 422), dependencies=[need("read")],
+            summary="A job: status, live progress, result summary (role read)")
+async def get_job(job_id: JobId, ctx: Ctx) -> dict:
     return _present(ctx, _job(ctx, job_id))
 
 
-@router.get("/{job_id}/solution", response_model=schemas.Solution,
-            responses={404: {"model": schemas.Error}, 409: {"model": schemas.Error}},
-            summary="The plan of a solved job")
-async def solution(job_id: int, ctx: Ctx) -> dict:
+@router.get("/{job_id}/solution", response_model=schemas.Solution, responses=answers(404, 409, 422),
+            dependencies=[need("read")], summary="The plan of a solved job (role read)")
+async def solution(job_id: JobId, ctx: Ctx) -> dict:
     job = _job(ctx, job_id)
     result = _solved(job)
     return {"job_id": job_id, "board_id": job["board_id"], "planner": job["planner"], "moves": result["moves"],
             "length": result["length"], "verified": bool(result["verified"]), "tiles": job["start"]}
 
 
-@router.get("/{job_id}/frames", response_model=schemas.JobFrames,
-            responses={404: {"model": schemas.Error}, 409: {"model": schemas.Error}},
-            summary="Per-step frames of a solved job's plan, for playback")
+@router.get("/{job_id}/frames", response_model=schemas.JobFrames, responses=answers(404, 409, 422),
+            dependencies=[need("read")], summary="Per-step frames of a solved job's plan, for playback (role read)")
 def job_frames(
-    job_id: int, ctx: Ctx,
-    offset: Annotated[int, Query(ge=0, description="first frame (0 = the start)")] = 0,
-    limit: Annotated[int | None, Query(ge=1, description="frames to return (default: all that fit the budget)")] = None,
+    job_id: JobId, ctx: Ctx,
+    offset: Annotated[int, Query(ge=0, le=MAX_ID, description="first frame (0 = the start)")] = 0,
+    limit: Annotated[int | None, Query(ge=1, le=FRAME_BUDGET,
+                                       description="frames to return (default: all that fit the budget)")] = None,
 ) -> JSONResponse:
     job = _job(ctx, job_id)
     result = _solved(job)
@@ -179,9 +185,9 @@ def job_frames(
                          "total": total, "frames": page})
 
 
-@router.get("/{job_id}/progress", responses={404: {"model": schemas.Error}},
-            summary="Progress snapshots of a job, oldest first")
-async def progress_history(job_id: int, ctx: Ctx) -> dict:
+@router.get("/{job_id}/progress", response_model=schemas.ProgressHistory, responses=answers(404, 422),
+            dependencies=[need("read")], summary="Progress snapshots of a job, oldest first (role read)")
+async def progress_history(job_id: JobId, ctx: Ctx) -> dict:
     _job(ctx, job_id)
     return {"job_id": job_id, "snapshots": ctx.store.progress_history(job_id)}
 
@@ -190,10 +196,10 @@ async def progress_history(job_id: int, ctx: Ctx) -> dict:
 
 
 @router.post("/{job_id}/cancel", response_model=schemas.Job,
-             responses={202: {"model": schemas.Job, "description": "the job is stopping"},
-                        404: {"model": schemas.Error}, 409: {"model": schemas.Error}},
-             summary="Cancel a queued or running job (a running one stops within a second)")
-async def cancel(job_id: int, ctx: Ctx) -> JSONResponse:
+             responses={202: {"model": schemas.Job, "description": "the job is stopping"}, **answers(404, 409, 422)},
+             dependencies=[need("write")],
+             summary="Cancel a queued or running job (a running one stops within a second; role write)")
+async def cancel(job_id: JobId, ctx: Ctx) -> JSONResponse:
     state = await run_in_threadpool(ctx.store.request_cancel, job_id)
     if state is None:
         raise not_found("job_id", "job", job_id)
@@ -224,9 +230,9 @@ def _sse(event: str, data: dict) -> bytes:
                              "description": "server-sent events: `job` (the job, first), `progress` (nodes, frontier, "
                              "best_h, elapsed, phase), `status` (a change of status), `end` (the final job), then the "
                              "stream closes"},
-                       404: {"model": schemas.Error}},
-            summary="A stream of the job's progress (server-sent events)")
-async def events(job_id: int, request: Request, ctx: Ctx) -> StreamingResponse:
+                       **answers(404, 422)},
+            dependencies=[need("read")], summary="A stream of the job's progress (server-sent events; role read)")
+async def events(job_id: JobId, request: Request, ctx: Ctx) -> StreamingResponse:
     first = _present(ctx, _job(ctx, job_id))
 
     async def stream() -> AsyncIterator[bytes]:

@@ -8,7 +8,9 @@ from tiltcore import planners
 from tiltcore.planners import PlannerError
 
 from .. import schemas
+from ..auth import need
 from ..errors import ApiError
+from .deps import answers
 
 router = APIRouter(prefix="/planners", tags=["planners"])
 
@@ -17,13 +19,14 @@ def _out(d: dict) -> dict:
     return {**d, "default": d["name"] == planners.DEFAULT_PLANNER}
 
 
-@router.get("", response_model=schemas.Planners, summary="The planners, and the default one")
+@router.get("", response_model=schemas.Planners, responses=answers(), dependencies=[need("read")],
+            summary="The planners, and the default one (role read)")
 async def list_planners() -> dict:
     return {"default": planners.DEFAULT_PLANNER, "planners": [_out(d) for d in planners.describe()]}
 
 
-@router.get("/{name}", response_model=schemas.Planner, responses={404: {"model": schemas.Error}},
-            summary="One planner")
+@router.get("/{name}", response_model=schemas.Planner, responses=answers(404), dependencies=[need("read")],
+            summary="One planner (role read)")
 async def get_planner(name: str) -> dict:
     try:
         return _out(planners.get(name).describe())
