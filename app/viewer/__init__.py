@@ -43,12 +43,13 @@ router = make_router(_running_port)
 class Viewer:
     """The viser scene server for the tilt service, one session per browser tab."""
 
-    def __init__(self, api_url: str, host: str, port: int):
+    def __init__(self, api_url: str, host: str, port: int, token: str | None = None):
         self.api_url = base_url(api_url)
         self.host = host
         self.requested_port = port
         self.port: int | None = None
-        self.api = ServiceClient(self.api_url)
+        self.token = token
+        self.api = ServiceClient(self.api_url, token=token)
         self.server: viser.ViserServer | None = None
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()
@@ -105,7 +106,7 @@ class Viewer:
             self.server = None
         self.port = None
         self.api.close()
-        self.api = ServiceClient(self.api_url)
+        self.api = ServiceClient(self.api_url, token=self.token)
 
     def _connect(self, client: viser.ClientHandle) -> None:
         session = Session(self, client)
@@ -144,6 +145,6 @@ class Viewer:
         try:
             return self.api.submit(board_id, planner, timeout_s, extra={"tiles": tiles})
         except ServiceError as e:
-            if "tiles" not in str(e) or " 422 " not in f" {e} ":
+            if e.status != 422 or not e.field.startswith("tiles"):
                 raise
         return self.api.submit(self.api.create_board(instance), planner, timeout_s)

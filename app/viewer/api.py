@@ -1,24 +1,23 @@
-"""The viewer's view of the service: a few calls to the REST API over HTTP.
+"""The viewer's view of the service: the calls it makes, through :mod:`app.client`.
 
 The viewer knows the service only through ``/api``, so it runs the same next
-to the service or against a remote one. Replies are read leniently (a bare
-document or one wrapped in an object) to keep the two sides loosely coupled.
+to the service or against a remote one. Sessions work with the service's
+JSON records (dicts), so this adapter hands on each reply's ``raw`` body.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import httpx
-
 from tiltcore import formats
 from tiltcore.model import Instance
 
-TERMINAL = {"solved", "infeasible", "timeout", "budget", "cancelled", "failed"}
+from ..client import FINAL, Client, ServiceError
 
+__all__ = ["ServiceClient", "ServiceError", "TERMINAL", "base_url", "job_board_id"]
 
-class ServiceError(RuntimeError):
-    """A call to the service that failed; the message says which and why."""
+#: Job (and planner) states that never change again.
+TERMINAL = {*FINAL, "budget"}
 
 
 def base_url(api_url: str) -> str:
@@ -27,154 +26,91 @@ def base_url(api_url: str) -> str:
     return url[: -len("/api")] if url.endswith("/api") else url
 
 
-def _detail(r: httpx.Response) -> str:
-    try:
-        body = r.json()
-    except ValueError:
-        return r.text[:200]
-    if isinstance(body, dict) and "detail" in body:
-        d = body["detail"]
-        if isinstance(d, list):
-            return "; ".join(str(x.get("msg", x)) if isinstance(x, dict) else str(x) for x in d)
-        return str(d)
-    return str(body)[:200]
-
-
 def _instance_doc(body: Any) -> Any:
     """The instance document inside a reply (bare, or under a usual key)."""
+    candidates = [body] + ([body.get(k) for k in ("instance", "data", "board", "document", "content")]
+                           if isinstance(body, dict) else [])
+    for doc in candidates:
+        if isinstance(doc, dict):
+            try:
+                formats.detect(doc)
+                return doc
+            except formats.FormatError:
+                continue
+    raise ServiceError(502, "instance", "the service sent a board that is neither native nor reference JSON")
+
+
+def _id(value: Any) -> int:
     try:
-        formats.detect(body)
-        return body
-    except formats.FormatError:
-        pass
-    if isinstance(body, dict):
-        for key in ("instance", "data", "board", "document", "content"):
-            inner = body.get(key)
-            if isinstance(inner, dict):
-                try:
-                    formats.detect(inner)
-                    return inner
-                except formats.FormatError:
-                    continue
-    raise ServiceError("the service sent a board that is neither native nor reference JSON")
-
-
-def _id_of(body: Any, location: str | None) -> str:
-    if isinstance(body, dict):
-        for key in ("id", "board_id", "job_id"):
-            if body.get(key) is not None:
-                return str(body[key])
-    if location:
-        return location.rstrip("/").rsplit("/", 1)[-1]
-    raise ServiceError("the service did not say the id of what it created")
-
-
-def _items(body: Any, *keys: str) -> list:
-    if isinstance(body, list):
-        return body
-    if isinstance(body, dict):
-        for key in (*keys, "items", "results", "data"):
-            if isinstance(body.get(key), list):
-                return body[key]
-    return []
+        return int(value)
+    except (TypeError, ValueError):
+        raise ServiceError(404, "id", f"{value!r} is not an id") from None
 
 
 class ServiceClient:
-    """Synchronous calls to the tilt service (safe to share between threads)."""
+    """Synchronous calls to the tilt service (safe to share between threads).
 
-    def __init__(self, api_url: str, timeout: float = 15.0):
+    ``token`` is the viewer's own token when the service has tokens.
+    """
+
+    def __init__(self, api_url: str, timeout: float = 15.0, token: str | None = None):
         self.base = base_url(api_url)
-        self.http = httpx.Client(base_url=self.base + "/api", timeout=timeout)
+        self.client = Client(self.base, token=token or "", timeout=timeout)
 
     def close(self) -> None:
-        self.http.close()
-
-    def _get(self, path: str, **params: Any) -> Any:
-        try:
-            r = self.http.get(path, params=params or None)
-        except httpx.HTTPError as e:
-            raise ServiceError(f"GET /api{path}: {e}") from None
-        if r.status_code >= 400:
-            raise ServiceError(f"GET /api{path}: {r.status_code} {_detail(r)}")
-        return r.json()
-
-    def _post(self, path: str, body: Any = None) -> httpx.Response:
-        try:
-            r = self.http.post(path, json=body)
-        except httpx.HTTPError as e:
-            raise ServiceError(f"POST /api{path}: {e}") from None
-        if r.status_code >= 400:
-            raise ServiceError(f"POST /api{path}: {r.status_code} {_detail(r)}")
-        return r
+        self.client.close()
 
     # -- boards -----------------------------------------------------------------
     def board(self, board_id: str) -> tuple[Instance, dict]:
         """The board's instance and the service's record of it."""
-        body = self._get(f"/boards/{board_id}", format="native")
+        b = self.client.board(_id(board_id), format="native")
         try:
-            inst = formats.from_data(_instance_doc(body))
+            inst = formats.from_data(_instance_doc(b.raw))
         except formats.FormatError as e:
-            raise ServiceError(f"board {board_id}: {e}") from None
-        return inst, body if isinstance(body, dict) else {}
+            raise ServiceError(502, f"board {board_id}", str(e)) from None
+        return inst, b.raw
 
     def boards(self, most: int = 500) -> list[dict]:
         """The newest ``most`` boards the service holds, oldest first."""
-        body = self._get("/boards", limit=most)
-        total = body.get("total") if isinstance(body, dict) else None
-        if isinstance(total, int) and total > most:  # the list is paged oldest first
-            body = self._get("/boards", limit=most, offset=total - most)
-        return [b for b in _items(body, "boards") if isinstance(b, dict)]
+        page = self.client.boards(limit=most)
+        if page.total > most:  # the list is paged oldest first
+            page = self.client.boards(offset=page.total - most, limit=most)
+        return [b.raw for b in page.items]
 
     def create_board(self, instance: Instance) -> str:
         """Store an instance as a new board; its id."""
-        r = self._post("/boards", formats.to_native(instance))
-        return _id_of(r.json() if r.content else None, r.headers.get("location"))
+        return str(self.client.create_board(instance).id)
 
     # -- jobs ----------------------------------------------------------------------
     def job(self, job_id: str) -> dict:
-        return self._get(f"/jobs/{job_id}")
+        return self.client.job(_id(job_id)).raw
 
     def submit(self, board_id: str, planner: str, timeout_s: float, options: dict | None = None,
                extra: dict | None = None) -> str:
         """Submit a solve job; its id."""
-        body = {"board_id": _maybe_int(board_id), "planner": planner, "timeout_s": timeout_s,
-                "options": options or {}, **(extra or {})}
-        r = self._post("/jobs", body)
-        return _id_of(r.json() if r.content else None, r.headers.get("location"))
+        extra = extra or {}
+        job = self.client.submit(_id(board_id), planner=planner, timeout_s=timeout_s, options=options,
+                                 tiles=extra.get("tiles"), max_nodes=extra.get("max_nodes"))
+        return str(job.id)
 
     def cancel(self, job_id: str) -> None:
-        self._post(f"/jobs/{job_id}/cancel")
+        self.client.cancel(_id(job_id))
 
     def solution(self, job_id: str) -> dict:
         """``moves``, ``length`` and ``verified`` of a solved job."""
-        return self._get(f"/jobs/{job_id}/solution")
+        return self.client.solution(_id(job_id)).raw
 
     def planners(self) -> tuple[list[str], str | None]:
         """Planner names the service offers, and its default one."""
-        body = self._get("/planners")
-        out = []
-        for p in _items(body, "planners"):
-            if isinstance(p, str):
-                out.append(p)
-            elif isinstance(p, dict) and p.get("name"):
-                out.append(str(p["name"]))
-        default = body.get("default") if isinstance(body, dict) else None
-        return out, (str(default) if default else None)
-
-
-def _maybe_int(value: str) -> int | str:
-    try:
-        return int(value)
-    except (TypeError, ValueError):
-        return value
+        body = self.client.planners()
+        names = [str(p["name"]) for p in body.get("planners", []) if isinstance(p, dict) and p.get("name")]
+        default = body.get("default")
+        return names, (str(default) if default else None)
 
 
 def job_board_id(job: dict) -> str:
     """The board a job record refers to."""
-    for key in ("board_id", "board"):
-        v = job.get(key)
-        if isinstance(v, dict) and v.get("id") is not None:
-            return str(v["id"])
-        if v is not None and not isinstance(v, dict):
-            return str(v)
-    raise ServiceError("the job does not name its board")
+    v = job.get("board_id")
+    if v is None:
+        raise ServiceError(502, "board_id", "the job does not name its board")
+    return str(v)
