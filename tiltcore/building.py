@@ -15,6 +15,7 @@ try the next cell for that prefix instead of the next whole order.
 
 from __future__ import annotations
 
+import random
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -30,6 +31,10 @@ STEPS: tuple[Cell, ...] = tuple(VECTORS.values())
 OPPOSITE = (2, 3, 0, 1)
 
 
+class OutOfDraws(Exception):
+    """A tiling search used up its budget of assignments (see :func:`tilings`)."""
+
+
 def _check_deadline(deadline: float | None) -> None:
     if deadline is not None and time.monotonic() > deadline:
         raise TimeoutError("building orders: out of time")
@@ -43,13 +48,16 @@ def tilings(
     fixed: Mapping[Cell, int] | None = None,
     prefer: Callable[[Cell], Sequence[int]] | None = None,
     deadline: float | None = None,
+    budget: list[int] | None = None,
 ) -> Iterator[dict[Cell, int]]:
     """Every assignment ``cell -> kind index`` of X whose tiles all bond, one at a time.
 
     ``counts[k]`` tiles of kind ``kinds[k]`` are available; ``fixed`` presets
-    cells (the seed's). ``prefer(cell)`` orders the kinds tried for a cell.
+    cells (the seed's). ``prefer(cell)`` orders the kinds tried for a cell
+    (and may leave out kinds that can never be there).
     Raises TimeoutError past ``deadline`` (``time.monotonic()`` seconds), so a
-    caller can tell an exhausted enumeration from an interrupted one.
+    caller can tell an exhausted enumeration from an interrupted one, and
+    :class:`OutOfDraws` once ``budget[0]`` assignments have been tried.
     """
     cells = list(cells)
     n = len(cells)
@@ -97,6 +105,10 @@ def tilings(
 
     def place(depth: int) -> Iterator[dict[Cell, int]]:
         _check_deadline(deadline)
+        if budget is not None:
+            budget[0] -= 1
+            if budget[0] < 0:
+                raise OutOfDraws
         if depth == n:
             yield {cells[i]: assign[i] for i in range(n)}
             return
@@ -117,6 +129,62 @@ def tilings(
 
     if n == 1 or possible():
         yield from place(0)
+
+
+def drawn_tilings(
+    cells: Sequence[Cell],
+    kinds: Sequence[Glues],
+    counts: Sequence[int],
+    rules: GlueRules,
+    fixed: Mapping[Cell, int] | None = None,
+    prefer: Callable[[Cell], Sequence[int]] | None = None,
+    deadline: float | None = None,
+    seed: int = 0,
+    patience: int = 8,
+    draw_nodes: int = 20_000,
+) -> Iterator[dict[Cell, int]]:
+    """Tilings of X (as :func:`tilings`), the likely ones first, each once.
+
+    First the tiling that takes each cell's preferred kind; then tilings
+    drawn at random (a search that tries each cell's kinds in a random
+    order and stops at its first tiling, ``draw_nodes`` assignments at
+    most), so consecutive tilings differ everywhere instead of in their
+    last cells; after ``patience`` draws in a row that bring nothing new
+    (the tilings are few), every tiling not yet given, in order. The
+    first search is complete, so an empty result still means no tiling.
+    """
+    cells = list(cells)
+    nk = len(kinds)
+    rng = random.Random(seed)
+    base = (lambda c: list(prefer(c))) if prefer else (lambda c: list(range(nk)))
+    seen: set[tuple[int, ...]] = set()
+
+    def key(t: dict[Cell, int]) -> tuple[int, ...]:
+        return tuple(t[c] for c in cells)
+
+    first = next(tilings(cells, kinds, counts, rules, fixed, prefer, deadline), None)
+    if first is None:
+        return
+    seen.add(key(first))
+    yield first
+    misses = 0
+    options = {c: base(c) for c in cells}
+    while misses < patience:
+        shuffled = {c: rng.sample(v, len(v)) for c, v in options.items()}
+        try:
+            t = next(tilings(cells, kinds, counts, rules, fixed, shuffled.__getitem__, deadline, [draw_nodes]), None)
+        except OutOfDraws:
+            misses += 1
+            continue
+        if t is None or key(t) in seen:
+            misses += 1
+            continue
+        misses = 0
+        seen.add(key(t))
+        yield t
+    for t in tilings(cells, kinds, counts, rules, fixed, prefer, deadline):
+        if key(t) not in seen:
+            yield t
 
 
 class BuildingOrders:
@@ -163,13 +231,23 @@ class BuildingOrders:
         self._removable: dict[tuple[int, int], bool] = {}
         self._fast: Deconstructor | None = None
         if 1 <= n <= MAX_TILES:
-            def catches(i: int, j: int, d: int) -> bool:
-                return rules.sticks(self.glues[j][d], self.glues[i][OPPOSITE[d]])
-
-            self._fast = Deconstructor(self.cells, self.bonded, catches, walls, self.seed)
+            self._fast = Deconstructor(self.cells, self.bonded, self._catch_table(), walls, self.seed)
             self._whole = self.connected(self.full)
         #: Checks one search down from X may make before it counts as failed.
         self.budget = 200_000
+
+    def _catch_table(self) -> np.ndarray:
+        """``out[i, j, d]``: tile j's glue on side d would catch tile i (which faces it with side d+2)."""
+        labels = sorted({g for gl in self.glues for g in gl if g is not None})
+        ids = {g: k + 1 for k, g in enumerate(labels)}  # 0 is no glue
+        stick = np.zeros((len(labels) + 1, len(labels) + 1), bool)
+        for a in labels:
+            for b in labels:
+                stick[ids[a], ids[b]] = self.rules.sticks(a, b)
+        g = np.array([[ids.get(x, 0) if x is not None else 0 for x in gl] for gl in self.glues], np.int64)
+        g = g.reshape(len(self.glues), 4)
+        facing = g[:, list(OPPOSITE)]  # tile i's side that faces side d of a neighbour
+        return stick[g[None, :, :], facing[:, None, :]]
 
     # -- the two conditions of a removal ----------------------------------------------
     def connected(self, mask: int) -> bool:

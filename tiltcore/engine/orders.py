@@ -246,6 +246,7 @@ class Deconstructor:
     """
 
     def __init__(self, cells, bonded, catches, walls=None, seed=None, dead_bits: int = 16):
+        """``catches`` may also be an ``(n, n, 4)`` boolean array of the same answers."""
         n = len(cells)
         if n > MAX_TILES:
             raise ValueError(f"cells: {n} tiles, at most {MAX_TILES} fit a mask")
@@ -270,16 +271,16 @@ class Deconstructor:
                     self.exit[c] = 1
         self.cell = np.array([(y - self.y0) * gw + (x - self.x0) for x, y in cells], np.int64)
         self.bonded = np.array(bonded, np.int64) if n else np.zeros(1, np.int64)
-        offs = (-gw, 1, gw, -1)
+        offs = np.array([-gw, 1, gw, -1], np.int64)
+        if callable(catches):
+            table = np.array([[[bool(catches(i, j, d)) for d in range(4)] for j in range(n)] for i in range(n)], bool)
+        else:
+            table = np.asarray(catches, bool)
+        near = self.cell[:, None] + offs[None, :]  # (j, d): the cell on side d of tile j
+        ok = table.reshape(n, n, 4) & ~np.eye(n, dtype=bool)[:, :, None] & (self.wall[near] == 0)[None, :, :]
         self.catch = np.full((max(n, 1), max(n, 1), 4), -1, np.int64)
-        for i in range(n):
-            for j in range(n):
-                if i == j:
-                    continue
-                for d in range(4):
-                    c = self.cell[j] + offs[d]
-                    if catches(i, j, d) and not self.wall[c]:
-                        self.catch[i, j, d] = c
+        if n:
+            self.catch[:n, :n] = np.where(ok, np.broadcast_to(near[None, :, :], ok.shape), -1)
         self.seed = -1 if seed is None else int(seed)
         self.mark = np.zeros(size, np.int64)
         self.queue = np.zeros(size, np.int64)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..building import BuildingOrders, tilings
+from ..building import BuildingOrders, drawn_tilings
 from ..engine import goals as Gl
 from ..engine.arrays import Arrays, compile_instance
 from ..engine.grid import bfs_distance, translation_distance
@@ -361,7 +361,7 @@ class Builder:
         found_any = False
         queue: deque = deque()
         spent = [0.0, 0.0]
-        source = iter(tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.deadline))
+        source = iter(drawn_tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.deadline))
         exhausted = False
         while not (exhausted and not queue):
             t0 = time.monotonic()
