@@ -92,7 +92,8 @@ class BoardPage(BaseModel):
 
 
 class SimulateRequest(Strict):
-    moves: str = Field(description="moves over N, E, S, W (spaces and commas ignored, case folded); at most the "
+    moves: str = Field(description="a move script: N, E, S, W steps, `N*` a full tilt, `(...)` a group, `x3` after a "
+                       "move or group repeats it (`(NE)x5 S*`; spaces and commas ignored, case folded); at most the "
                        "service's max_moves characters, and frames x tiles at most 2,000,000")
     mode: Literal["step", "tilt"] = Field("step", description="`step`: one cell per move; `tilt`: until nothing moves")
     tiles: list[Cell] | None = Field(

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from tiltcore import formats
 from tiltcore.formats import FormatError
 from tiltcore.model import Instance, InstanceError
+from tiltcore.moves import Move, TooLong, expand, replay as replay_moves, to_string
 from tiltcore.sim import MoveError, parse_moves, replay
 
 from .. import schemas
@@ -103,25 +104,25 @@ def apply_start(inst: Instance, tiles: list | None, field: str = "tiles") -> Ins
         raise ApiError(422, e.field.replace("tiles", field, 1), e.problem) from None
 
 
-def check_moves(moves: str, ctx: Context, tiles: int) -> str:
+def check_moves(moves: str, ctx: Context, tiles: int) -> list[Move]:
     if len(moves) > ctx.settings.max_moves:
         raise ApiError(422, "moves", f"{len(moves)} characters; at most {ctx.settings.max_moves}")
-    try:
-        clean = parse_moves(moves)
-    except MoveError as e:
-        raise ApiError(422, f"moves[{e.index}]", str(e).split(": ", 1)[1]) from None
     most = min(ctx.settings.max_moves, FRAME_BUDGET // max(1, tiles) - 1)
-    if len(clean) > most:
-        raise ApiError(422, "moves", f"{len(clean)} moves; at most {most} on this board")
-    return clean
+    try:
+        return expand(moves, limit=most)  # a move script: repeats (Nx3, (NE)x5) and full tilts (N*)
+    except TooLong:
+        raise ApiError(422, "moves", f"the moves expand to more than {most}; at most {most} on this board") from None
+    except MoveError as e:
+        raise ApiError(422, f"moves[{e.index}]", getattr(e, "problem", None) or str(e).split(": ", 1)[1]) from None
 
 
-def frames(inst: Instance, moves: str, full_tilt: bool = False) -> list[dict]:
-    """Frames after loading and after each move, as the API shows them."""
+def frames(inst: Instance, moves: str | list[Move], full_tilt: bool = False) -> list[dict]:
+    """Frames after loading and after each move (a plain string or expanded moves), as the API shows them."""
+    steps = expand(moves) if isinstance(moves, str) else moves
     out = []
-    for k, f in enumerate(replay(inst, moves, full_tilt)):
+    for k, f in enumerate(replay_moves(inst, steps, full_tilt)):
         out.append({
-            "move": moves[k - 1] if k else None,
+            "move": to_string([(steps[k - 1][0], steps[k - 1][1] and not full_tilt)]) if k else None,
             "tiles": [list(c) for c in f.xy],
             "polyominoes": [list(p) for p in f.polyominoes],
             "moved": bool(f.moved),
@@ -293,7 +294,9 @@ def delete_board(board_id: BoardId, ctx: Ctx) -> Response:
 def simulate(board_id: BoardId, body: schemas.SimulateRequest, ctx: Ctx) -> JSONResponse:
     _row, inst = load_board(ctx, board_id, "board_id")
     inst = apply_start(inst, body.tiles)
-    moves = check_moves(body.moves, ctx, len(inst.tiles))
-    out = frames(inst, moves, body.mode == "tilt")
+    steps = check_moves(body.moves, ctx, len(inst.tiles))
+    tilt = body.mode == "tilt"
+    out = frames(inst, steps, tilt)
+    moves = "".join(d for d, _ in steps) if tilt else to_string(steps)
     return JSONResponse({"board_id": board_id, "mode": body.mode, "moves": moves, "frames": out,
                          "assembled": out[-1]["assembled"]})
