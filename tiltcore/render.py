@@ -181,6 +181,8 @@ _LEVELS = 4  # shades of text, for smooth glyph edges
 I_TEXT = len(_FIXED)
 I_DONE = I_TEXT + _LEVELS
 _FIRST_FREE = I_DONE + _LEVELS
+#: Never a colour: in GIF frames after the first it marks pixels left as they were.
+TRANSPARENT = 255
 
 
 def _blend(a: RGB, b: RGB, t: float) -> RGB:
@@ -253,11 +255,11 @@ class Renderer:
         colours = list(_FIXED)
         colours += [_blend(BACKGROUND, TEXT, (k + 1) / _LEVELS) for k in range(_LEVELS)]
         colours += [_blend(BACKGROUND, DONE, (k + 1) / _LEVELS) for k in range(_LEVELS)]
-        free = 256 - _FIRST_FREE
+        free = TRANSPARENT - _FIRST_FREE  # the last slot stays free: GIF frames mark unchanged pixels with it
         kinds = c.kind_rgb[: free // 2] if len(c.kind_rgb) + len(c.glue_labels) > free else c.kind_rgb
         self._kind_slots = len(kinds)
         colours += kinds
-        glues = [c.glue_rgb[g] for g in c.glue_labels][: 256 - len(colours)]
+        glues = [c.glue_rgb[g] for g in c.glue_labels][: TRANSPARENT - len(colours)]
         self._glue_first = _FIRST_FREE + self._kind_slots
         self._glue_slots = max(1, len(glues))
         colours += glues
@@ -723,8 +725,10 @@ class GifWriter:
     """Writes a looping GIF a picture at a time, each as the rectangle that changed.
 
     Pictures are palette-index arrays of one palette (the global colour
-    table); Pillow's encoder compresses each rectangle. Every picture is kept
-    as a frame of its own, even one equal to the last.
+    table) that leave index 255 unused; Pillow's encoder compresses each
+    rectangle, in which pixels that did not change are written as 255, the
+    transparent index, so long unchanged runs cost almost nothing. Every
+    picture is kept as a frame of its own, even one equal to the last.
     """
 
     def __init__(self, fp: BinaryIO, width: int, height: int, palette: np.ndarray, loop: int = 0):
@@ -753,10 +757,11 @@ class GifWriter:
             else:
                 cols = np.flatnonzero(diff[rows[0]: rows[-1] + 1].any(axis=0))
                 y0, y1, x0, x1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
-                crop = picture[y0:y1, x0:x1]
+                crop = np.where(diff[y0:y1, x0:x1], picture[y0:y1, x0:x1], np.uint8(TRANSPARENT))
             np.copyto(self._prev, picture)
+        extra = {} if crop is picture else {"transparency": TRANSPARENT}
         im = Image.fromarray(np.ascontiguousarray(crop))  # mode L: the bytes are palette indices
-        for chunk in GifImagePlugin.getdata(im, offset=(x0, y0), duration=max(20, int(duration_ms)), disposal=1):
+        for chunk in GifImagePlugin.getdata(im, offset=(x0, y0), duration=max(20, int(duration_ms)), disposal=1, **extra):
             self.fp.write(chunk)
         self.frames += 1
 
