@@ -240,20 +240,31 @@ def is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
 def evaluate_step(pos, labels, count, P, G, W):
     """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
 
+    For callers holding the search tuples (the search root); the loop calls
+    :func:`step_value` with the arrays it took out of them once per chunk.
+    """
+    return step_value(
+        pos, labels, count, G, P.kind, P.has_seed, P.blocked, P.offs, W.psize, W.pstart, W.pcells, W.queue,
+        G.next_rel, G.next_kinds, G.sub_reach, G.next_reach, G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys,
+    )
+
+
+@njit(cache=True, inline="always")
+def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
+               next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys):
+    """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
+
     The subassembly S (``G.m`` tiles; with a seed, the seed's polyomino) must
     stay the only polyomino of more than one tile and may grow only into the
     next prefix of the building order, which ends the step (terminal). h is
     the smallest step heuristic over the tiles of the needed kind outside S.
     Without a seed, S and the grown polyomino must still be able to slide
-    into their place in X.
+    into their place in X. Only scalars are read from the goal ``G``; its
+    arrays come as arguments, so no reference counts change per node.
     """
-    psize = W.psize
-    pstart = W.pstart
-    pcells = W.pcells
     group_cells(pos, labels, count, psize, pstart, pcells)
     m = G.m
     hmode = G.hmode
-    seeded = P.has_seed
     s = -1
     if seeded:
         s = labels[0]  # the seed sorts first among the tiles
@@ -266,12 +277,9 @@ def evaluate_step(pos, labels, count, P, G, W):
                 if s >= 0:
                     return PRUNED, 0, False
                 s = p
-    dfp = G.dfp
-    d_area = G.d_area
     thresh = G.thresh
     weight = G.weight
-    dmaps = G.dmaps
-    pw = P.offs[2]
+    pw = offs[2]
     best = INF
     if s >= 0:
         size = psize[s]
@@ -279,16 +287,15 @@ def evaluate_step(pos, labels, count, P, G, W):
         anchor = pcells[lo]
         grown = m + 2 if G.pair else m + 1
         if size == grown and hmode != SLIDE:
-            if not is_prefix_shape(pos, P.kind, pcells, lo, size, G.next_rel, G.next_kinds):
+            if not is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
                 return PRUNED, 0, False
-            if not seeded and G.next_reach[anchor] < 0:
+            if not seeded and next_reach[anchor] < 0:
                 return PRUNED, 0, False
             return 0, 0, True
         if size != m:
             return PRUNED, 0, False
         if G.pair:
             # two tiles join at once (seeded DFP only): both must arrive
-            dfp2 = G.dfp2
             for i in range(G.need_lo, G.need_hi):
                 if labels[i] == s or dfp[pos[i]] < 0:
                     continue
@@ -301,16 +308,16 @@ def evaluate_step(pos, labels, count, P, G, W):
                 return PRUNED, 0, False
             return best * G.scale, 0, False
         if hmode == SLIDE:
-            left = G.next_reach[anchor]
+            left = next_reach[anchor]
             if left < 0:
                 return PRUNED, 0, False
             return left, 0, left == 0
-        if not seeded and m > 1 and G.sub_reach[anchor] < 0:
+        if not seeded and m > 1 and sub_reach[anchor] < 0:
             return PRUNED, 0, False
         x = anchor + G.dest_off
         row = -1
         if needs_row(hmode, d_area, thresh, x):
-            row = distance_row(dmaps, G.dkeys, P.blocked, P.offs, x, W.queue)
+            row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
         for i in range(G.need_lo, G.need_hi):
             if labels[i] != s:
                 v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
@@ -324,7 +331,7 @@ def evaluate_step(pos, labels, count, P, G, W):
             x = pos[i] + G.dest_off
             row = -1
             if needs_row(hmode, d_area, thresh, x):
-                row = distance_row(dmaps, G.dkeys, P.blocked, P.offs, x, W.queue)
+                row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
             for j in range(G.need_lo, G.need_hi):
                 if j != i:
                     v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
@@ -469,20 +476,28 @@ def same_state(pos, other):
 
 @njit(cache=True, inline="always")
 def evaluate_config(pos, labels, count, P, G, W):
+    """``(h, aux, terminal)`` towards configuration R, for callers holding the search tuples."""
+    return config_value(pos, labels, count, G.mode, P.kind, P.group_start, W.psize, W.pstart, W.pcells,
+                        G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label)
+
+
+@njit(cache=True, inline="always")
+def config_value(pos, labels, count, mode, kind, group_start, psize, pstart, pcells,
+                 cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label):
     """``(h, aux, terminal)`` towards configuration R: Hausdorff cost-to-go, or PRUNED.
 
     A polyomino that is not part of one of R's can never become R (bonds are
     permanent), so such configurations are pruned. In EXACT mode, reaching R
-    is terminal.
+    is terminal. The arrays come as arguments (see :func:`step_value`).
     """
     if count < pos.shape[0]:
-        group_cells(pos, labels, count, W.psize, W.pstart, W.pcells)
-        if not polyominoes_fit(pos, P.kind, count, W.psize, W.pstart, W.pcells, G.cfg_state, G.cfg_label, G.cfg_occ):
+        group_cells(pos, labels, count, psize, pstart, pcells)
+        if not polyominoes_fit(pos, kind, count, psize, pstart, pcells, cfg_state, cfg_label, cfg_occ):
             return PRUNED, 0, False
-    h = hausdorff(pos, P.kind, P.group_start, G.cfg_kmin, G.cfg_dist, INF)
+    h = hausdorff(pos, kind, group_start, cfg_kmin, cfg_dist, INF)
     if h >= INF:
         return PRUNED, 0, False
-    if G.mode == EXACT and h == 0 and same_state(pos, G.cfg_state):
+    if mode == EXACT and h == 0 and same_state(pos, cfg_state):
         return 0, 0, True
     return h, 0, False
 

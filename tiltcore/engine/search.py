@@ -23,7 +23,10 @@ from numba import njit
 
 from ..building import tilings
 from .arrays import Arrays
-from .goals import CONFIG, GD, STEP, Goal, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal
+from .goals import (
+    CONFIG, GD, STEP, Goal, config_value, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal,
+    step_value,
+)
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash
@@ -140,11 +143,20 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     )
     tilings = P.tilings
     alt_key = P.alt_key
+    # the goal's arrays (incremental steps, configurations), likewise once
+    next_rel, next_kinds, sub_reach, next_reach = G.next_rel, G.next_kinds, G.sub_reach, G.next_reach
+    d_area, dfp, dfp2, dmaps, dkeys = G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys
+    cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label = G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label
+    goal_mode = G.mode
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
-    assemble_goal = is_gd_goal(G) or G.mode == GD or G.mode == CONFIG
+    assemble_goal = is_gd_goal(G) or goal_mode == GD or goal_mode == CONFIG
     gd_goal = is_gd_goal(G)
-    plain_gd = (gd_goal or G.mode == GD) and P.prune
+    plain_gd = (gd_goal or goal_mode == GD) and P.prune
+    # h_GD first (configurations prune with it too), then the goal's own value
+    use_gd = plain_gd or (goal_mode == CONFIG and P.prune)
+    step_goal = not gd_goal and goal_mode == STEP
+    cfg_goal = not gd_goal and goal_mode != GD and goal_mode != STEP
     fcap = G.fcap
     n = sc[NODES]
     done = 0
@@ -204,7 +216,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             hv = 0
             aux = 0
             term = False
-            if not goal and plain_gd:
+            if not goal and use_gd:
                 done_h, hv, aux = singles_value(child, labels2, ccount, n_target, dist_x, fixed, target_mask, has_seed, dbuf)
                 if not done_h:
                     hv, aux, term = gd_value(
@@ -213,8 +225,16 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                         dbuf, psize, pstart, pcells, rel, queue, seen, masks, big,
                         lossy_keys, lossy_vals, shape_table, shape_rel, shape_reach, shape_used,
                     )
-            elif not goal:
-                hv, aux, term = _evaluate(child, labels2, ccount, P, G, W, C)
+            if not goal and step_goal:
+                hv, aux, term = step_value(
+                    child, labels2, ccount, G, kind, has_seed, blocked, offs, psize, pstart, pcells, queue,
+                    next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
+                )
+            elif not goal and cfg_goal and hv != PRUNED and not term:
+                hv, aux, term = config_value(
+                    child, labels2, ccount, goal_mode, kind, group_start, psize, pstart, pcells,
+                    cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label,
+                )
             clear_occupancy(child, occ2)
             if not goal and (hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap)):
                 sc[PRUNED_COUNT] += 1
