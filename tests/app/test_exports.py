@@ -232,3 +232,38 @@ def test_simulate_plain_strings_are_unchanged(shared_client, board) -> None:
 def test_simulate_script_errors_name_the_position(shared_client, board, moves, field, words) -> None:
     body = error(shared_client.post(f"/api/boards/{board}/simulate", json={"moves": moves}), 422, field)
     assert words in body["problem"]
+
+
+# -- tilt render --job ---------------------------------------------------------------------------
+
+
+def test_tilt_render_fetches_a_jobs_plan_and_board(shared_client, board, monkeypatch, tmp_path: Path) -> None:
+    """``--job URL`` reads the solution (and, without FILE, the board) from the service."""
+    import httpx
+
+    from tiltcore.cli import main
+
+    job = solved_job(shared_client, board)
+    asked = []
+
+    def get(url: str, headers=None, timeout=None):
+        asked.append((url, dict(headers or {})))
+        r = shared_client.get(httpx.URL(url).raw_path.decode())
+        return httpx.Response(r.status_code, content=r.content, headers=r.headers)
+
+    monkeypatch.setattr(httpx, "get", get)
+    out = tmp_path / "job.gif"
+    assert main(["render", "--job", f"http://testserver/api/jobs/{job['id']}", "--token", "secret-token-0123",
+                 "-o", str(out), "-q"]) == 0
+    length = shared_client.get(f"/api/jobs/{job['id']}/solution").json()["length"]
+    assert Image.open(out).n_frames == length + 1
+    assert [u for u, _ in asked] == [f"http://testserver/api/jobs/{job['id']}/solution",
+                                     f"http://testserver/api/boards/{board}/instance"]
+    assert all(h.get("Authorization") == "Bearer secret-token-0123" for _, h in asked)
+    # the viewer's job page works as well, and a job without a plan is a one-line error
+    out = tmp_path / "viewer.png"
+    assert main(["render", "--job", f"http://testserver/viewer/job/{job['id']}", "-o", str(out), "-q"]) == 0
+    assert Image.open(out).format == "PNG"
+    pending = submit(shared_client, board, planner="bfs", timeout_s=30)
+    shared_client.app.state.ctx.store.finish_job(pending["id"], "failed", "test", None)
+    assert main(["render", "--job", f"http://testserver/api/jobs/{pending['id']}", "-o", str(out), "-q"]) == 2
