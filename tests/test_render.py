@@ -270,3 +270,25 @@ def test_tilt_render_errors(inst_file: Path, tmp_path: Path, capsys) -> None:
     assert main(["render", "-o", str(tmp_path / "x.png")]) == 2
     assert main(["render", str(inst_file), "--job", "not-a-url", "-o", str(tmp_path / "x.png")]) == 2
     assert "--job" in capsys.readouterr().err
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.sampled_from(["N", "E", "S", "W", "N*", "E*", "S*", "W*"]), min_size=1, max_size=12),
+       st.integers(0, 2))
+def test_any_script_animates_to_the_simulators_configurations(moves: list[str], smooth: int) -> None:
+    """Frame counts follow the expanded script, and the last frame shows where the simulator puts every tile."""
+    inst = small()
+    script = "".join(moves)
+    data = render.animation_bytes(inst, script, "gif", width=120, smooth=smooth)
+    im = Image.open(io.BytesIO(data))
+    assert im.n_frames == len(moves) * (smooth + 1) + 1
+    im.seek(im.n_frames - 1)
+    rgb = np.asarray(im.convert("RGB"))
+    sim = Simulator(inst)
+    for m in moves:
+        (sim.tilt if m.endswith("*") else sim.step)(m[0])
+    r = render.Renderer(inst, width=120, caption=True)
+    colours = render.Colours.of(inst)
+    for i, c in enumerate(sim.xy()):
+        if not inst.tiles[i].fixed:
+            assert pixel(rgb, r.center(*c)) == colours.kind_rgb[i]
