@@ -27,7 +27,7 @@ def board(shared_client) -> int:
     return create_board(shared_client, tiny_doc("exports"))
 
 
-def solved_job(client, board_id: int, moves: str = PLAN) -> dict:
+def solved_job(client, board_id: int, moves: str = PLAN, tiles: list | None = None) -> dict:
     """A solved job of the tiny board.
 
     The job is submitted as any other; if no worker has finished it yet it is
@@ -35,8 +35,10 @@ def solved_job(client, board_id: int, moves: str = PLAN) -> dict:
     not wait on planners. Either way the answer is read back from the API.
     """
     inst = formats.from_data(tiny_doc())
+    if tiles is not None:
+        inst = inst.with_positions([tuple(c) for c in tiles])
     assert verify(inst, moves)
-    job = submit(client, board_id, planner="bfs", timeout_s=30)
+    job = submit(client, board_id, planner="bfs", timeout_s=30, **({"tiles": tiles} if tiles is not None else {}))
     store = client.app.state.ctx.store
     store.finish_job(job["id"], "solved", None, {"status": "solved", "moves": moves, "length": len(moves),
                                                  "seconds": 0.0, "nodes": 0, "peak_mb": 0.0, "verified": True})
@@ -140,6 +142,20 @@ def test_the_gif_ends_on_the_assembled_target(shared_client, board) -> None:
     for i, (x, y) in enumerate(sim.xy()):
         c, row = r.center(x, y)
         assert tuple(int(v) for v in last[row, c]) == colours.kind_rgb[i]
+
+
+def test_a_job_solved_from_a_given_configuration_starts_there(shared_client, board) -> None:
+    start = [[0, 0], [3, 2]]
+    job = solved_job(shared_client, board, "NNWW", tiles=start)
+    sol = shared_client.get(f"/api/jobs/{job['id']}/solution").json()
+    assert sol["tiles"] == start
+    im = Image.open(io.BytesIO(shared_client.get(f"/api/jobs/{job['id']}/animation", params={"width": 200}).content))
+    assert im.n_frames == sol["length"] + 1
+    first = np.asarray(im.convert("RGB"))
+    inst = formats.from_data(tiny_doc())
+    r = render.Renderer(inst, width=200, caption=True)
+    c, row = r.center(3, 2)
+    assert tuple(int(v) for v in first[row, c]) == render.Colours.of(inst).kind_rgb[1]
 
 
 def test_mp4_of_a_solved_job_plays(shared_client, board, tmp_path: Path) -> None:
