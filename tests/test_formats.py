@@ -30,7 +30,7 @@ def same_instance(a: Instance, b: Instance) -> None:
     assert (a.name, a.meta, a.target_tiles) == (b.name, b.meta, b.target_tiles)
 
 
-# -- round trips over the shared files ----------------------------------------------------
+# -- round trips over the data files ------------------------------------------------------
 
 
 def _check_round_trips(doc: dict) -> None:
