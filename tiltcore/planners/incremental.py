@@ -280,11 +280,32 @@ class Builder:
             return None
 
         start = a.initial_state()
-        for s in orders.starts():
+        for s in self._ranked_starts(orders, cells, kinds, start):
             done = extend(1 << s, [cells[s]], start, "")
             if done is not None:
                 return done
         return None
+
+    def _ranked_starts(self, orders: BuildingOrders, cells: list[int], kinds: dict[int, int], state: np.ndarray) -> list[int]:
+        """The cells a building order may start with, the easiest first pair first.
+
+        Without a seed the first step pairs two free tiles anywhere on the
+        board; the start whose best first pair has the smallest step
+        heuristic goes first (starts with no feasible pair go last).
+        """
+        starts = orders.starts()
+        if self.seed or len(starts) < 2:
+            return starts
+        best = {}
+        for s in starts:
+            hs = [1 << 62]
+            for group in orders.extensions(1 << s):
+                goal = self.goal([cells[s]], tuple(cells[i] for i in group), kinds, state)
+                h = self.root_h(state, goal)
+                if h != PRUNED:
+                    hs.append(h)
+            best[s] = min(hs)
+        return sorted(starts, key=lambda s: (best[s], s))
 
     def preference(self) -> Callable[[Cell], list[int]]:
         """Kinds to try per cell of X, the kinds with the nearest tiles first.

@@ -22,6 +22,10 @@ from .shorten import maybe_shorten
 
 #: Seconds assumed for sharing out time when the caller gave no deadline.
 NOMINAL = 60.0
+#: Shortening after a plan is found takes at most this many times the
+#: planning time, and at least SHORTEN_MIN seconds (within its share).
+SHORTEN_FACTOR = 3.0
+SHORTEN_MIN = 0.5
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:
@@ -66,7 +70,10 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
         if result.status == "solved" and verify(instance, result.moves):
             out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
                          extra={"used": name, "tried": tried})
-            maybe_shorten(instance, out, limits, options, default=True)
+            # shortening may not turn a fast answer into a slow one: it gets
+            # a few times the planning time (at least SHORTEN_MIN seconds)
+            maybe_shorten(instance, out, limits, options, default=True,
+                          cap=max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()))
             return out
         if result.status == "infeasible":
             return Result("infeasible", nodes=nodes, peak_mb=peak, reason=result.reason,

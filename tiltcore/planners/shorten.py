@@ -173,13 +173,14 @@ def shorten(instance: Instance, moves: str, limits: Limits) -> str:
 
 def maybe_shorten(
     instance: Instance, result: "Result", limits: Limits, options: dict, default: bool = False, share: float = 0.25,
+    cap: float | None = None,
 ) -> None:
     """Shorten a solved result in place when ``options["shorten"]`` (else ``default``) asks for it.
 
     Takes at most ``share`` of the run's time limit (everything left when
-    there is none), never past the deadline, and records ``length_before`` and
-    ``length_after`` in ``result.extra``. A rewrite that would not verify is
-    dropped (it never should).
+    there is none) and at most ``cap`` seconds, never past the deadline, and
+    records ``length_before`` and ``length_after`` in ``result.extra``. A
+    rewrite that would not verify is dropped (it never should).
     """
     want = options.get("shorten")
     if want is None:
@@ -189,6 +190,8 @@ def maybe_shorten(
     left = limits.remaining()
     total = limits.deadline - limits.start
     budget = left if not math.isfinite(total) else min(left - 0.02 * total, max(0.5, share * total))
+    if cap is not None:
+        budget = min(budget, cap)
     before = len(result.moves)
     result.extra["length_before"] = before
     result.extra["length_after"] = before
