@@ -155,6 +155,13 @@ def _openapi(app: FastAPI) -> dict:
         spec["components"]["schemas"].pop(name, None)
     _integer_bounds(spec)
     _state_limits(spec, app.state.settings)
+    for path, ops in spec.get("paths", {}).items():
+        for op in ops.values():
+            # Any route: the HTTP server itself refuses requests it cannot read (a request line or
+            # headers over about 80 KB), with a plain-text 400, before the service sees them.
+            op.setdefault("responses", {}).setdefault("400", {
+                "description": "a request the HTTP server cannot read (say, a request line over about 80 KB), "
+                "or a body that is not valid JSON"})
     if app.state.tokens is not None:
         spec["components"]["securitySchemes"] = {"bearer": {"type": "http", "scheme": "bearer",
                                                             "description": "a token from the service's tokens file"}}

@@ -11,7 +11,7 @@ JobStatus = Literal["queued", "running", "solved", "infeasible", "timeout", "can
 MAX_ID = 2**63 - 1
 #: Largest board side any setting allows; the service's own limit is in the OpenAPI document and /api/health.
 SIDE_CAP = 1000
-Coord = Annotated[int, Field(ge=0, le=SIDE_CAP - 1)]
+Coord = Annotated[int, Field(strict=True, ge=0, le=SIDE_CAP - 1)]
 Cell = tuple[Coord, Coord]
 
 
@@ -45,12 +45,12 @@ class GenerateParams(Strict):
     """Parameters of the random instance generator (paper, Sec. IV-A)."""
 
     board: Literal["cave", "maze"] = "cave"
-    size: int = Field(20, ge=5, le=SIDE_CAP, description="board edge length (at most the service's max_side)")
-    target_size: int = Field(4, ge=1, le=SIDE_CAP * SIDE_CAP, description="tiles in the target shape")
-    extra: int = Field(0, ge=0, le=SIDE_CAP * SIDE_CAP, description="tiles beyond the target's")
-    glues: int = Field(1, ge=1, le=26, description="number of glue labels")
-    fixed: bool = Field(False, description="a fixed seed tile inside the target")
-    seed: int = Field(0, ge=-MAX_ID - 1, le=MAX_ID, description="random seed: same parameters and seed, same instance")
+    size: int = Field(20, strict=True, ge=5, le=SIDE_CAP, description="board edge length (at most the service's max_side)")
+    target_size: int = Field(4, strict=True, ge=1, le=SIDE_CAP * SIDE_CAP, description="tiles in the target shape")
+    extra: int = Field(0, strict=True, ge=0, le=SIDE_CAP * SIDE_CAP, description="tiles beyond the target's")
+    glues: int = Field(1, strict=True, ge=1, le=26, description="number of glue labels")
+    fixed: bool = Field(False, strict=True, description="a fixed seed tile inside the target")
+    seed: int = Field(0, strict=True, ge=-MAX_ID - 1, le=MAX_ID, description="random seed: same parameters and seed, same instance")
 
 
 class GenerateRequest(Strict):
@@ -123,16 +123,16 @@ class SimulateResponse(BaseModel):
 
 
 class JobCreate(Strict):
-    board_id: int = Field(ge=1, le=MAX_ID)
+    board_id: int = Field(strict=True, ge=1, le=MAX_ID)
     planner: str | None = Field(None, description="a name from /api/planners (default: the service's default planner)")
-    timeout_s: float | None = Field(None, gt=0, description="seconds the planner may run (default and limit: see /api/health)")
+    timeout_s: float | None = Field(None, strict=True, gt=0, description="seconds the planner may run (default and limit: see /api/health)")
     options: dict[str, Any] = Field(default_factory=dict, description="planner options")
     tiles: list[Cell] | None = Field(
         None,
         description="solve from this configuration: start positions `[x, y]` per tile in the board's tile order "
         "(default: the board's own); frames and solution then start there",
     )
-    max_nodes: int | None = Field(None, gt=0, le=MAX_ID, description="stop with a budget failure after storing this many nodes")
+    max_nodes: int | None = Field(None, strict=True, gt=0, le=MAX_ID, description="stop with a budget failure after storing this many nodes")
 
 
 class Progress(BaseModel):

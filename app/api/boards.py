@@ -56,7 +56,8 @@ _CREATE_BODY = {
         "description": "An instance document in the native or the 2023 reference format (told apart by content), "
         "or `{\"generate\": {...parameters}, \"name\": optional}`.",
         "content": {"application/json": {
-            "schema": {"oneOf": [{"type": "object", "description": "instance document"},
+            "schema": {"oneOf": [{"type": "object", "required": ["board"], "not": {"required": ["generate"]},
+                                  "description": "instance document (native or 2023 reference format)"},
                                  {"$ref": "#/components/schemas/GenerateRequest"}]},
             "examples": _EXAMPLES,
         }},
