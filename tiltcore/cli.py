@@ -331,6 +331,48 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return serve(host=args.host, port=args.port) or 0
 
 
+def cmd_submit(args: argparse.Namespace) -> int:
+    """Send an instance to a running service, submit a job, and (with --wait) print its plan like ``solve``."""
+    import os
+
+    from app.client import Client, ServiceError
+
+    token = args.token or os.environ.get("TILT_TOKEN") or None
+    path = Path(args.file)
+    if not path.is_file():
+        raise CliError(f"{args.file}: no such file")
+    try:
+        with Client(args.url, token=token or "") as tilt:
+            board = tilt.create_board(path)
+            job = tilt.submit(board.id, planner=args.planner, timeout_s=args.timeout)
+            if not args.wait:
+                if args.json:
+                    print(json.dumps(job.raw))
+                else:
+                    print(f"job {job.id} {job.status} (board {board.id}): {tilt.url}/api/jobs/{job.id}")
+                return 0
+            job = tilt.wait(job.id)
+            moves = tilt.solution(job.id).moves if job.status == "solved" else ""
+    except ServiceError as e:
+        raise CliError(f"{args.url}: {e}") from None
+    result = job.result or {}
+    out = {
+        "status": result.get("status") or job.status, "moves": moves, "length": result.get("length", len(moves)),
+        "seconds": result.get("seconds", 0.0), "nodes": result.get("nodes", 0), "peak_mb": result.get("peak_mb", 0.0),
+        "verified": bool(result.get("verified", False)), "planner": job.planner,
+        "reason": result.get("reason") or job.reason, "instance": board.name or path.name,
+        "job_id": job.id, "board_id": board.id,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{out['status']}: {out['length']} moves in {out['seconds']:.2f} s, {out['nodes']} nodes, "
+              f"peak {out['peak_mb']:.1f} MB" + (f" ({out['reason']})" if out["reason"] else ""))
+        if moves:
+            print(moves)
+    return 0
+
+
 # -- parser --------------------------------------------------------------------------------
 
 
@@ -439,6 +481,18 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--host", default=None)
     sv.add_argument("--port", type=int, default=None)
     sv.set_defaults(fn=cmd_serve)
+    su = sub.add_parser("submit", help="send an instance to a running service and submit a solve job",
+                        description="Create a board on the service at --url from FILE and submit a job for it; with"
+                        " --wait, follow the job to its end and print the result like `tilt solve` (same --json"
+                        " shape, plus job_id and board_id).")
+    su.add_argument("file")
+    su.add_argument("--url", default="http://127.0.0.1:8000", help="the service (default http://127.0.0.1:8000)")
+    su.add_argument("--planner", help="planner name (default: the service's default)")
+    su.add_argument("--timeout", type=float, help="seconds the planner may run (default: the service's)")
+    su.add_argument("--wait", action="store_true", help="wait for the job to end and print its plan")
+    su.add_argument("--token", help="access token (default: the TILT_TOKEN environment variable)")
+    su.add_argument("--json", action="store_true", help="print the result (or, without --wait, the job) as JSON")
+    su.set_defaults(fn=cmd_submit)
     return p
 
 
