@@ -359,7 +359,7 @@ class Renderer:
 
     # -- text ------------------------------------------------------------------------------------
     def _font_size(self) -> int:
-        return int(max(10, min(24, round(self.cell * self.instance.board.width / 34))))
+        return int(max(11, min(24, round(self.cell * self.instance.board.width / 30))))
 
     def _load_font(self):
         if self._font is None:
