@@ -103,3 +103,25 @@ def test_tilt_mode_turns_every_move_into_a_tilt() -> None:
     sim.tilt("W")
     assert replay(inst, expand("Wx1"), full_tilt=True)[-1].xy == sim.xy()
     assert np.array_equal(np.array(replay(inst, expand("W"), True)[-1].xy), [[0, 1]])
+
+
+def test_tilt_replay_takes_scripts(tmp_path, capsys) -> None:
+    import json
+
+    from tiltcore import formats
+    from tiltcore.cli import main
+
+    path = tmp_path / "line.json"
+    formats.save(line_instance(), path, to="native")
+    assert main(["replay", str(path), "--moves", "E* Wx2 (N)x1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["moved"] == [True, True, True, True]
+    assert (out["tiles"][0]["x"], out["tiles"][0]["y"]) == (2, 0)
+    # a plain string answers exactly as the simulator's own replay
+    assert main(["replay", str(path), "--moves", "NNEW", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    frames = sim_replay(line_instance(), "NNEW")
+    assert out["moved"] == [f.moved for f in frames[1:]]
+    assert [[t["x"], t["y"]] for t in out["tiles"]] == [list(c) for c in frames[-1].xy]
+    assert main(["replay", str(path), "--moves", "N(E"]) == 2
+    assert "moves[1]" in capsys.readouterr().err
