@@ -197,6 +197,21 @@ def test_too_large_an_animation_is_refused(shared_client, board, monkeypatch) ->
     assert "million pixels" in body["problem"]
 
 
+def test_busy_renderers_answer_429_with_retry_after(shared_client, board, monkeypatch) -> None:
+    import threading
+
+    monkeypatch.setattr(exports, "_slots", threading.BoundedSemaphore(1))
+    monkeypatch.setattr(exports, "RENDER_WAIT", 0.05)
+    exports._slots.acquire()  # someone else is drawing
+    try:
+        r = shared_client.get(f"/api/boards/{board}/image")
+        error(r, 429, "render")
+        assert r.headers["retry-after"] == "5"
+    finally:
+        exports._slots.release()
+    assert shared_client.get(f"/api/boards/{board}/image").status_code == 200
+
+
 def test_animation_of_a_job_without_a_plan_is_409(shared_client, board) -> None:
     job = submit(shared_client, board, planner="bfs", timeout_s=30)
     shared_client.app.state.ctx.store.finish_job(job["id"], "timeout", "time limit", None)
