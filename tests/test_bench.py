@@ -191,7 +191,7 @@ def cluster() -> Iterator[str]:
     """A LocalCluster of two worker processes on loopback, warmed by the bench preload hook."""
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=":0", memory_limit=0, preload=["tiltcore.bench"]) as c:
+                                  dashboard_address=":0", memory_limit=0, preload=["tiltcore.runs.worker"]) as c:
         yield c.scheduler_address
 
 
@@ -271,3 +271,11 @@ def test_dask_local_starts_its_own_cluster_and_closes_it(tiny_dir, tmp_path, cap
     assert cli.main(argv) == 0
     assert [r["status"] for r in rows_of(out)] == ["solved"]
     assert "a local Dask cluster of 1 worker" in capsys.readouterr().err
+
+
+def test_repeated_planner_flags_run_every_planner_once(tiny_dir, tmp_path):
+    out = tmp_path / "r.jsonl"
+    one = str(tiny_dir / "cave_2_8_0_1_fixed_2.json")
+    assert cli.main(["bench", one, "--planner", "ggd", "--planner", "dfp", "gd", "--planner", "ggd",
+                     "--timeout", "10", "--workers", "1", "-q", "--out", str(out)]) == 0
+    assert sorted(r["planner"] for r in rows_of(out)) == ["dfp", "gd", "ggd"]

@@ -324,10 +324,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    try:
-        from app.main import serve
-    except ImportError as e:  # pragma: no cover
-        raise CliError(f"serve: the service is not installed ({e})") from None
+    from app.main import serve
+
     return serve(host=args.host, port=args.port) or 0
 
 
@@ -458,7 +456,8 @@ def build_parser() -> argparse.ArgumentParser:
                        " append one JSONL row per run to --out. Stop it at any time (Ctrl-C, kill) and run the same"
                        " command again: rows already in the file are kept and not redone.")
     b.add_argument("instances", nargs="+", help="instance files or folders (searched for *.json)")
-    b.add_argument("--planner", nargs="+", default=[DEFAULT_PLANNER], help=f"planners to run (default {DEFAULT_PLANNER})")
+    b.add_argument("--planner", nargs="+", action="extend", metavar="NAME",
+                   help=f"planners to run; give several names, repeat the flag, or both (default {DEFAULT_PLANNER})")
     b.add_argument("--timeout", type=float, default=10.0, help="seconds per run (default 10)")
     b.add_argument("--workers", type=int,
                    help="local worker processes, or LocalCluster workers with --dask local (default: cores - 1, at least 1)")

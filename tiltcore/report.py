@@ -28,7 +28,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from .bench import parse_rows, row_key
+from .bench.results import parse_rows, row_key
+from .result import RUN_ENDS, Status
 
 #: Planners in the paper's order, then ours; others follow alphabetically.
 PLANNER_ORDER = ("bfs", "gd", "ggd", "mmp", "mmpt", "dfp", "rrt", "auto")
@@ -41,7 +42,7 @@ PAPER_RATIO_MEAN = 3.76
 #: Shares solved the paper reports (InstanceSet1, 600 s per run; DFP over seed instances only).
 PAPER_SHARE_IS1 = {"dfp": 0.90}
 #: Shares solved by the reference implementation with 10 s per run on this
-#: machine on instances drawn like ``p1`` (../shared/instances/README.md).
+#: machine on instances drawn like ``p1`` (bench/instances/README.md).
 REFERENCE_SHARE_P1_10S = {"ggd": 0.45, "mmpt": 0.70, "dfp": 0.93}
 #: The lowest share per target size the paper reports for InstanceSet2 (Sec. V-B, 600 s; DFP over seed instances).
 PAPER_SHARE_IS2_FLOOR = {"dfp": 0.60}
@@ -292,18 +293,17 @@ def markdown(summary: dict, title: str, sources: Sequence[str]) -> str:
         refs = [("paper, InstanceSet2, 600 s, lowest per target size", "paper_is2_floor")]
     else:
         lines += ["Share of runs solved. *Reference, p1-like, 10 s*: the 2023 reference implementation with 10 s per"
-                  " instance on this machine, on instances drawn like `p1` (../shared/instances/README.md). *Paper,"
+                  " instance on this machine, on instances drawn like `p1` (bench/instances/README.md). *Paper,"
                   " InstanceSet1, 600 s*: Sec. V-A of the paper. DFP runs only on instances with a seed tile.", ""]
         refs = [("reference, p1-like, 10 s", "reference_p1_10s"), ("paper, InstanceSet1, 600 s", "paper_is1")]
-    statuses = ["solved", "infeasible", "timeout", "budget", "failed"]
+    shown = [str(st) for st in RUN_ENDS if st not in (Status.SOLVED, Status.CANCELLED)]
     body = []
     for n in names:
         p = s["planners"][n]
         st = p["statuses"]
-        body.append([n, p["runs"], p["solved"], pct(p["share"]), *(st.get(k, 0) for k in statuses[1:]),
+        body.append([n, p["runs"], p["solved"], pct(p["share"]), *(st.get(k, 0) for k in shown),
                      *(pct(p[key]) for _, key in refs)])
-    lines += table(["planner", "runs", "solved", "share", "infeasible", "timeout", "budget", "failed",
-                    *(head for head, _ in refs)], body)
+    lines += table(["planner", "runs", "solved", "share", *shown, *(head for head, _ in refs)], body)
     unverified = sum(p["unverified_solved"] for p in s["planners"].values())
     lines += ["", f"Every solved plan was replayed and checked: {unverified} unverified." if not unverified
               else f"**{unverified} solved runs are not marked verified.**"]

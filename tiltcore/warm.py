@@ -5,24 +5,39 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable
 
+from .model import Board, GlueRules, Instance, Tile
 
-def warm(names: Iterable[str] | None = None) -> float:
-    """Run planners (every one by default) on a tiny instance, one with a seed where they need one.
+
+def tiny_instances() -> tuple[Instance, Instance]:
+    """Two two-tile instances on a 4x3 board, without and with a fixed seed.
+
+    Every planner solves one of them in milliseconds, which loads (or
+    compiles) all the kernels it uses: the one warm-up for the CLI, the
+    run launcher and the install.
+    """
+    glue = ("A", "A", "A", "A")
+    rules = GlueRules.of([("A", "A")])
+    target = ((0, 0), (1, 0))
+    free = Instance(Board.open(4, 3), (Tile(0, 0, glue), Tile(2, 1, glue)), rules, target)
+    seeded = Instance(Board.open(4, 3), (Tile(0, 0, glue, fixed=True), Tile(2, 1, glue)), rules, target)
+    return free, seeded
+
+
+def warm(names: Iterable[str] | None = None, budget: float | None = None) -> float:
+    """Run planners (every one by default) on the tiny instances they take.
 
     Returns the seconds it took: compiling on a fresh install, loading the
     cached kernels afterwards. ``auto`` runs the others, so it warms them all.
+    ``budget`` stops warming further planners once that many seconds passed.
     """
     from . import planners
-    from .model import Board, GlueRules, Instance, Tile
 
     names = list(planners.names() if names is None or "auto" in names else names)
-
+    free, seeded = tiny_instances()
     start = time.perf_counter()
-    glue = ("A", "A", "A", "A")
-    rules = GlueRules.of([("A", "A")])
-    free = Instance(Board.open(4, 3), (Tile(0, 0, glue), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
-    seeded = Instance(Board.open(4, 3), (Tile(0, 0, glue, fixed=True), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
     for name in names:
+        if budget is not None and time.perf_counter() - start > budget:
+            break
         spec = planners.get(name)
         for inst in (seeded,) if spec.needs_seed else (free, seeded):
             planners.solve(inst, name, timeout=60)

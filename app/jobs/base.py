@@ -11,7 +11,8 @@ from __future__ import annotations
 from typing import Protocol
 
 from tiltcore.model import Instance
-from tiltcore.runner import Outcome
+from tiltcore.result import VERDICTS, Status
+from tiltcore.runs import RunOutcome
 
 from ..store import Store
 
@@ -47,23 +48,22 @@ def job_instance(store: Store, job: dict) -> Instance:
     return inst
 
 
-def job_end(outcome: Outcome, cancel_requested: bool = False) -> tuple[str, str | None]:
+def job_end(outcome: RunOutcome, cancel_requested: bool = False) -> tuple[Status, str | None]:
     """A job's final status and reason from a run's outcome.
 
     Job states are fewer than planner states: a run that hit its memory or
     node budget is ``failed`` with the budget as the reason.
     """
     status, reason = outcome.status, outcome.reason
-    if status == "budget":
+    if status == Status.BUDGET:
         if reason and "memory" in reason:
-            return "failed", f"out of memory: {reason}" if not reason.startswith("out of memory") else reason
+            return Status.FAILED, f"out of memory: {reason}" if not reason.startswith("out of memory") else reason
         peak = outcome.result.get("peak_mb") or 0
-        return "failed", f"budget exhausted: the search stopped at its memory or node limit (peak {peak:.0f} MB)"
-    if status == "cancelled" or (cancel_requested and status == "failed"):
-        return "cancelled", "cancelled" if reason in (None, "cancelled") else reason
-    if status == "timeout":
-        return "timeout", reason or "the planner reached its time limit"
-    if status in ("solved", "infeasible"):
+        return Status.FAILED, f"budget exhausted: the search stopped at its memory or node limit (peak {peak:.0f} MB)"
+    if status == Status.CANCELLED or (cancel_requested and status == Status.FAILED):
+        return Status.CANCELLED, "cancelled" if reason in (None, "cancelled") else reason
+    if status == Status.TIMEOUT:
+        return Status.TIMEOUT, reason or "the planner reached its time limit"
+    if status in VERDICTS:
         return status, reason
-    return "failed", reason or "the planner failed without a reason"
-
+    return Status.FAILED, reason or "the planner failed without a reason"

@@ -27,7 +27,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
-for _p in (str(REPO), str(HERE)):  # the real `app` package, and the test planner plugin
+for _p in (str(REPO), str(HERE.parent)):  # the real `app` package, and the test planner plugin
     if _p not in sys.path:
         sys.path.append(_p)
 
@@ -35,6 +35,7 @@ warnings.filterwarnings("ignore", message=".*httpx.*", category=UserWarning)
 from fastapi.testclient import TestClient  # noqa: E402
 
 from app.main import create_app  # noqa: E402
+from procs import process_gone  # noqa: E402,F401
 from app.settings import Settings  # noqa: E402
 
 INSTANCES = REPO / "bench" / "instances"
@@ -160,7 +161,7 @@ class LiveServer:
 
     def start(self, timeout: float = 90.0) -> "LiveServer":
         self.port = free_port()
-        path = os.pathsep.join([str(HERE), str(REPO), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+        path = os.pathsep.join([str(HERE.parent), str(REPO), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         env = dict(os.environ, TILT_DB=str(self.db), TILT_VIEWER="0", TILT_WORKERS=str(self.workers),
                    TILT_HOST="127.0.0.1", TILT_PORT=str(self.port), TILT_JOB_GRACE="1",
                    TILT_PLANNER_MODULES=PLUGIN, PYTHONPATH=path)
@@ -207,17 +208,3 @@ def live(tmp_path: Path) -> Iterator[LiveServer]:
         yield server.start()
     finally:
         server.stop()
-
-
-def process_gone(pid: int, timeout: float = 10.0) -> bool:
-    """True once ``pid`` has exited (a zombie counts as gone)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        try:
-            with open(f"/proc/{pid}/stat") as f:
-                if f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X"):
-                    return True
-        except (FileNotFoundError, ProcessLookupError):
-            return True
-        time.sleep(0.05)
-    return False

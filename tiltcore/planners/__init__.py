@@ -13,28 +13,21 @@ from typing import Any
 
 from ..model import Instance
 from ..sim import verify
+from ..result import Status
 from .base import REGISTRY, Limits, PlannerError, PlannerSpec, Progress, ProgressFn, Result, StopFn
 
-from . import simultaneous  # noqa: E402,F401  (registers bfs, gd, ggd)
+# Each family registers its planners on import; a broken module fails here, loudly.
+from . import simultaneous  # noqa: E402,F401  (bfs, gd, ggd)
+from . import incremental  # noqa: E402,F401  (mmp, mmpt, dfp)
+from . import rrt  # noqa: E402,F401
+from . import portfolio  # noqa: E402,F401  (auto)
 
-try:  # later planner families register themselves when present
-    from . import incremental  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from . import rrt  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from . import portfolio  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
-
-DEFAULT_PLANNER = "auto" if "auto" in REGISTRY else "ggd"
+#: The planner used when none is named.
+DEFAULT_PLANNER = "auto"
 
 __all__ = [
-    "DEFAULT_PLANNER", "Limits", "PlannerError", "PlannerSpec", "Progress", "Result",
-    "get", "names", "solve", "describe",
+    "DEFAULT_PLANNER", "Limits", "PlannerError", "PlannerSpec", "Progress", "Result", "Status",
+    "check_applicable", "describe", "get", "names", "solve",
 ]
 
 
@@ -44,7 +37,24 @@ def names() -> list[str]:
 
 
 def get(name: str) -> PlannerSpec:
-    """The planner called ``name``; PlannerError names the known ones otherwise."""
+    """The registered planner called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A name from :func:`names` (``bfs``, ``gd``, ``ggd``, ``mmp``, ``mmpt``,
+        ``dfp``, ``rrt``, ``auto`` and any plugin's).
+
+    Returns
+    -------
+    PlannerSpec
+        Its function and what it needs of an instance.
+
+    Raises
+    ------
+    PlannerError
+        For an unknown name; the message lists the known ones.
+    """
     try:
         return REGISTRY[name]
     except KeyError:
@@ -52,6 +62,7 @@ def get(name: str) -> PlannerSpec:
 
 
 def describe() -> list[dict]:
+    """Every registered planner as a dict (name, summary, needs_seed, complete, optimal)."""
     return [spec.describe() for spec in REGISTRY.values()]
 
 
@@ -73,8 +84,34 @@ def solve(
 ) -> Result:
     """Run a planner and return its result, every solved plan verified by replay.
 
-    Raises PlannerError for an unknown planner or one that cannot take the
-    instance; every other failure comes back as a result with status ``failed``.
+    Parameters
+    ----------
+    instance : Instance
+        The board, tiles, glue rules and target.
+    planner : str
+        A registered name (:func:`names`); ``auto`` by default.
+    timeout : float or None
+        Seconds of planning before the run ends with ``timeout``; None for no limit.
+    max_nodes, max_mb : int or float, optional
+        Node and memory budgets; reaching one ends the run with ``budget``.
+    progress : callable, optional
+        Called with a :class:`Progress` about twice a second.
+    stop : callable, optional
+        Polled between chunks of search; True ends the run with ``cancelled``.
+    options : dict, optional
+        Planner-specific options.
+
+    Returns
+    -------
+    Result
+        ``status`` is ``solved`` only for a plan that the simulator replayed
+        and found to assemble the target; a planner's crash comes back as
+        ``failed`` with the reason, never as an exception.
+
+    Raises
+    ------
+    PlannerError
+        For an unknown planner, or one that cannot take the instance.
     """
     spec = get(planner)
     check_applicable(spec, instance)
@@ -83,20 +120,21 @@ def solve(
     try:
         result = spec.fn(instance, limits, dict(options or {}))
     except MemoryError:
-        result = Result("budget", reason="out of memory")
+        result = Result(Status.BUDGET, reason="out of memory")
     except PlannerError:
         raise
     except Exception as e:  # a planner bug must not take the caller down
-        result = Result("failed", reason=f"{type(e).__name__}: {e}", extra={"traceback": traceback.format_exc(limit=5)})
+        result = Result(Status.FAILED, reason=f"{type(e).__name__}: {e}", extra={"traceback": traceback.format_exc(limit=5)})
+    result.status = Status(result.status)
     result.planner = planner
     result.seconds = time.perf_counter() - t0
     result.peak_mb = max(result.peak_mb, limits.peak_mb)
-    if result.status == "solved":
+    if result.status == Status.SOLVED:
         result.length = len(result.moves)
         result.verified = verify(instance, result.moves)
         if not result.verified:
             result = Result(
-                "failed", moves=result.moves, length=len(result.moves), seconds=result.seconds,
+                Status.FAILED, moves=result.moves, length=len(result.moves), seconds=result.seconds,
                 nodes=result.nodes, peak_mb=result.peak_mb, planner=planner,
                 reason="internal error: the plan did not assemble the target on replay",
             )

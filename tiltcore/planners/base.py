@@ -6,51 +6,17 @@ import math
 import os
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 from ..model import Instance
-
-STATUSES = ("solved", "infeasible", "timeout", "budget", "cancelled", "failed")
+from ..result import Progress, Result, Status
 
 
 class PlannerError(ValueError):
     """A planner that cannot take this instance (say, ``dfp`` without a seed)."""
 
     field = "planner"
-
-
-@dataclass
-class Progress:
-    """A live report: nodes stored, frontier size, best heuristic value, seconds."""
-
-    nodes: int
-    frontier: int
-    best_h: float | None
-    elapsed: float
-    phase: str = ""
-
-
-@dataclass
-class Result:
-    """The outcome of one planner run (DESIGN.md, Planners)."""
-
-    status: str
-    moves: str = ""
-    length: int = 0
-    seconds: float = 0.0
-    nodes: int = 0
-    peak_mb: float = 0.0
-    verified: bool = False
-    planner: str = ""
-    reason: str | None = None
-    extra: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["peak_mb"] = round(d["peak_mb"], 3)
-        d["seconds"] = round(d["seconds"], 4)
-        return d
 
 
 ProgressFn = Callable[[Progress], None]
@@ -97,20 +63,20 @@ class Limits:
         child._parent = self  # type: ignore[attr-defined]
         return child
 
-    def check(self, nodes: int = 0, mb: float = 0.0) -> str | None:
+    def check(self, nodes: int = 0, mb: float = 0.0) -> Status | None:
         """The status to stop with now, or None to go on."""
         self.peak_mb = max(self.peak_mb, mb)
         parent = getattr(self, "_parent", None)
         if parent is not None:
             parent.peak_mb = max(parent.peak_mb, mb)
         if self._stop is not None and self._stop():
-            return "cancelled"
+            return Status.CANCELLED
         if time.monotonic() >= self.deadline:
-            return "timeout"
+            return Status.TIMEOUT
         if self.max_nodes is not None and nodes >= self.max_nodes:
-            return "budget"
+            return Status.BUDGET
         if mb >= self.max_mb:
-            return "budget"
+            return Status.BUDGET
         return None
 
     def report(self, nodes: int, frontier: int, best_h: float | None, phase: str = "", force: bool = False) -> None:

@@ -1,10 +1,11 @@
-"""Run one planner on one instance in an isolated child process.
+"""One planner run on one instance in an isolated child process.
 
 Every run gets a process of its own, with an address-space cap, a hard
 deadline (killed at ``timeout + grace``), a stream of progress reports and a
-stop request that ends it within a second. Both the service's job executor
-and ``tilt bench`` use this, so a planner that crashes, runs out of memory or
-ignores its deadline costs one run, never the caller.
+stop request that ends it within a second. The local pool, Dask workers,
+``tilt bench`` and the service all run planners through this, so a planner
+that crashes, runs out of memory or ignores its deadline costs one run,
+never the caller.
 
 Forking a fresh Python for every run would spend seconds loading numba's
 compiled kernels each time, so runs are forked from a *launcher*: one
@@ -29,7 +30,6 @@ from __future__ import annotations
 import ctypes
 import gc
 import itertools
-import math
 import os
 import pickle
 import resource
@@ -40,12 +40,13 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_any
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Callable, Iterable
 
-from .model import Instance
+from ..model import Instance
+from ..result import Progress, Result, Status, finite
 
 #: Seconds between a stop request and a hard kill if the planner has not stopped.
 CANCEL_GRACE = 0.5
@@ -62,15 +63,17 @@ class RunnerError(RuntimeError):
 
 
 @dataclass
-class Outcome:
+class RunOutcome:
     """How a run ended: the planner's result, or what happened to its process.
 
-    ``status`` is one of the planner statuses (``solved``, ``infeasible``,
-    ``timeout``, ``budget``, ``cancelled``, ``failed``); ``killed`` says why
-    the runner killed the process (``deadline`` or ``cancel``), if it did.
+    ``status`` is the planner's (one of :data:`tiltcore.result.RUN_ENDS`);
+    ``result`` is its :class:`~tiltcore.result.Result` as a dict; ``killed``
+    says why the run's process was killed (``deadline`` or ``cancel``), if it
+    was. ``pid``, ``worker`` (host name or Dask address) and ``load`` (that
+    machine's load average then) say where it ran.
     """
 
-    status: str
+    status: Status
     result: dict
     reason: str | None = None
     exitcode: int | None = None
@@ -78,9 +81,26 @@ class Outcome:
     max_rss_mb: float | None = None
     cpu_s: float | None = None
     wall_s: float = 0.0
+    pid: int | None = None
+    worker: str | None = None
+    load: float | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunOutcome":
+        return cls(**{**d, "status": Status(d["status"])})
+
+    @classmethod
+    def ended(cls, status: Status, reason: str, **fields: Any) -> "RunOutcome":
+        """An outcome for a run that never reported a result of its own."""
+        return cls(Status(status), Result.ended(status, reason).to_dict(), reason, **fields)
+
+    def process(self) -> dict:
+        """What is known of the run's process, for a job's stored result."""
+        return {"pid": self.pid, "worker": self.worker, "exitcode": self.exitcode, "killed": self.killed,
+                "max_rss_mb": self.max_rss_mb, "cpu_s": self.cpu_s, "wall_s": self.wall_s}
 
 
 @dataclass
@@ -91,25 +111,17 @@ class _Exit:
     cpu_s: float
 
 
-def _failed(reason: str, **extra: Any) -> dict:
-    """A result dict for a run that produced none of its own."""
-    out = {
-        "status": "failed", "moves": "", "length": 0, "seconds": 0.0, "nodes": 0,
-        "peak_mb": 0.0, "verified": False, "planner": "", "reason": reason, "extra": {},
-    }
-    out.update(extra)
-    return out
+def _ended(status: Status, reason: str, **fields: Any) -> dict:
+    """The result dict of a run that produced none of its own."""
+    return Result.ended(status, reason, **fields).to_dict()
 
 
-def finite(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None (JSON has no inf/nan)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite(v) for v in value]
-    return value
+def load_average() -> float | None:
+    """This machine's load average over the last minute (runtimes mean little without it)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:  # pragma: no cover
+        return None
 
 
 def _set_pdeathsig() -> None:
@@ -164,6 +176,7 @@ class Launcher:
         self.nice = nice
         self.preload = [m for m in preload if m]
         self.ready_timeout = ready_timeout
+        self.host = socket.gethostname()
         self.pid: int | None = None
         self.warm_seconds: float | None = None
         self._proc: subprocess.Popen | None = None
@@ -183,7 +196,7 @@ class Launcher:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
             env.setdefault(var, "1")
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-        code = "import sys; from tiltcore.runner import launcher_main; launcher_main(sys.argv[1:])"
+        code = "import sys; from tiltcore.runs.process import launcher_main; launcher_main(sys.argv[1:])"
         args = [str(theirs.fileno()), str(os.getpid()), "1" if self.warm else "0", str(self.nice), ",".join(self.preload)]
         self._proc = subprocess.Popen(
             [sys.executable, "-c", code, *args], pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL,
@@ -347,7 +360,7 @@ class PlannerRun:
         self.timeout = float(timeout)
         self.grace = grace
         self.pid: int | None = None
-        self.outcome: Outcome | None = None
+        self.outcome: RunOutcome | None = None
         self.started_at: float | None = None
         self._conn: Connection | None = None
         self._result: dict | None = None
@@ -401,17 +414,17 @@ class PlannerRun:
             if info is not None or now - self._eof_at > EXIT_REPORT_WAIT:
                 code = info.exitcode if info else None
                 if self._cancel_at is not None:
-                    self._finish("cancelled", _failed("cancelled", status="cancelled"), "cancelled", info)
+                    self._finish(Status.CANCELLED, _ended(Status.CANCELLED, "cancelled"), "cancelled", info)
                 else:
                     reason = describe_exit(code)
-                    self._finish("failed", _failed(reason), reason, info)
+                    self._finish(Status.FAILED, _ended(Status.FAILED, reason), reason, info)
         elif now > self.started_at + self.timeout + self.grace:
             self.kill()
             reason = f"killed at the deadline ({self.timeout:g} s + {self.grace:g} s grace): the planner did not stop"
-            self._finish("timeout", _failed(reason, status="timeout", seconds=now - self.started_at), reason, killed="deadline")
+            self._finish(Status.TIMEOUT, _ended(Status.TIMEOUT, reason, seconds=now - self.started_at), reason, killed="deadline")
         elif self._cancel_at is not None and now > self._cancel_at + CANCEL_GRACE:
             self.kill()
-            self._finish("cancelled", _failed("cancelled", status="cancelled"), "cancelled; killed", killed="cancel")
+            self._finish(Status.CANCELLED, _ended(Status.CANCELLED, "cancelled"), "cancelled; killed", killed="cancel")
         return reports
 
     def cancel(self) -> None:
@@ -433,21 +446,22 @@ class PlannerRun:
             except ProcessLookupError:
                 pass
 
-    def _finish(self, status: str, result: dict, reason: str | None, info: _Exit | None = None, killed: str | None = None) -> None:
+    def _finish(self, status: Status | str, result: dict, reason: str | None, info: _Exit | None = None, killed: str | None = None) -> None:
         if info is None and killed is None:
             info = self.launcher.exit_of(self.token)
         if info is None:
             self.launcher.forget(self.token)
         wall = time.monotonic() - (self.started_at or time.monotonic())
-        self.outcome = Outcome(
-            status, finite(result), reason, info.exitcode if info else None, killed,
-            info.max_rss_mb if info else None, info.cpu_s if info else None, round(wall, 4),
+        self.outcome = RunOutcome(
+            Status(status), finite(result), reason, info.exitcode if info else None, killed,
+            info.max_rss_mb if info else None, info.cpu_s if info else None, round(wall, 4), self.pid,
+            self.launcher.host, load_average(),
         )
         if self._conn is not None:
             self._conn.close()
             self._conn = None
 
-    def wait(self, on_progress: Callable[[dict], None] | None = None, stop: Callable[[], bool] | None = None) -> Outcome:
+    def wait(self, on_progress: Callable[[dict], None] | None = None, stop: Callable[[], bool] | None = None) -> RunOutcome:
         """Block until the run ends, passing progress on and honouring ``stop``."""
         while not self.done:
             handles = self.handles()
@@ -490,8 +504,27 @@ def run(
     on_progress: Callable[[dict], None] | None = None,
     stop: Callable[[], bool] | None = None,
     launcher: Launcher | None = None,
-) -> Outcome:
-    """Run ``planner`` on ``instance`` in a child process and wait for the outcome."""
+) -> RunOutcome:
+    """Run ``planner`` on ``instance`` in a child process and wait for the outcome.
+
+    Parameters
+    ----------
+    instance, planner, timeout, options, max_nodes
+        What :func:`tiltcore.planners.solve` takes.
+    max_mb : float, optional
+        Memory cap of the run's process beyond the launcher's own footprint.
+    grace : float
+        Seconds past ``timeout`` before the process is killed.
+    on_progress, stop : callable, optional
+        Receive progress dicts; return True to cancel the run.
+    launcher : Launcher, optional
+        The launcher to fork from (a process-wide one by default).
+
+    Returns
+    -------
+    RunOutcome
+        The planner's result, or what ended its process.
+    """
     r = PlannerRun(
         launcher or default_launcher(), instance, planner, timeout,
         options=options, max_nodes=max_nodes, max_mb=max_mb, grace=grace,
@@ -499,95 +532,7 @@ def run(
     return r.start().wait(on_progress, stop)
 
 
-@dataclass
-class Task:
-    """One run for :func:`run_all`: ``key`` comes back with its outcome."""
-
-    key: Any
-    instance: Instance
-    planner: str
-    timeout: float
-    options: dict = field(default_factory=dict)
-    max_nodes: int | None = None
-
-
-def run_all(
-    tasks: Iterable[Task],
-    workers: int,
-    *,
-    max_mb: float | None = None,
-    grace: float = 3.0,
-    launcher: Launcher | None = None,
-    on_progress: Callable[[Any, dict], None] | None = None,
-    stop: Callable[[], bool] | None = None,
-) -> Iterator[tuple[Any, Outcome]]:
-    """Run ``tasks`` at most ``workers`` at a time; yield ``(key, outcome)`` as each ends.
-
-    Tasks are taken lazily, in order. When ``stop`` turns true the running
-    ones are cancelled (and still yielded) and no more are started — the
-    building block of a resumable sweep.
-    """
-    lau = launcher or default_launcher()
-    todo = iter(tasks)
-    running: dict[int, tuple[Any, PlannerRun]] = {}
-    exhausted = stopping = False
-    while True:
-        if not stopping and stop is not None and stop():
-            stopping = True
-            for _, r in running.values():
-                r.cancel()
-        while not (exhausted or stopping) and len(running) < workers:
-            t = next(todo, None)
-            if t is None:
-                exhausted = True
-                break
-            r = PlannerRun(lau, t.instance, t.planner, t.timeout, options=t.options, max_nodes=t.max_nodes,
-                           max_mb=max_mb, grace=grace).start()
-            running[r.token] = (t.key, r)
-        if not running:
-            return
-        wait_runs([r for _, r in running.values()], 0.05)
-        for token, (key, r) in list(running.items()):
-            for p in r.poll():
-                if on_progress is not None:
-                    on_progress(key, p)
-            if r.done:
-                del running[token]
-                assert r.outcome is not None
-                yield key, r.outcome
-
-
-def wait_runs(runs: Iterable[PlannerRun], timeout: float) -> None:
-    """Block until one of ``runs`` has news, or ``timeout`` seconds pass."""
-    handles = [h for r in runs for h in r.handles()]
-    if handles:
-        wait_any(handles, timeout)
-    else:
-        time.sleep(timeout)
-
-
 # -- the launcher process ---------------------------------------------------------------
-
-
-def _warm_up(names: list[str]) -> float:
-    """Run the named planners once on tiny instances so their kernels are loaded."""
-    from . import planners
-    from .model import Board, GlueRules, Tile
-
-    start = time.perf_counter()
-    glue = ("a", "a", "a", "a")
-    rules = GlueRules.of([("a", "a")])
-    loose = Instance(Board.open(4, 3), (Tile(0, 0, glue), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
-    seeded = Instance(Board.open(4, 3), (Tile(0, 0, glue, fixed=True), Tile(2, 1, glue)), rules, ((0, 0), (1, 0)))
-    for name in names:
-        for inst in (loose, seeded):
-            if time.perf_counter() - start > 120:
-                break
-            try:
-                planners.solve(inst, name, timeout=10)
-            except Exception:  # a planner that cannot take this instance warms on the other
-                pass
-    return time.perf_counter() - start
 
 
 def launcher_main(argv: list[str]) -> None:
@@ -603,12 +548,18 @@ def launcher_main(argv: list[str]) -> None:
         os.nice(nice)  # forking and every run it forks yield to the owner
     import importlib
 
-    from . import planners  # imported once, inherited by every run
+    from .. import planners  # imported once, inherited by every run
 
-    own = planners.names()  # plugins are not warmed: they may be anything
+    seconds = 0.0
+    if warm:  # before the plugins, which may be anything
+        from ..warm import warm as warm_up
+
+        try:
+            seconds = warm_up(budget=120)
+        except Exception:  # a planner that cannot warm only starts slower
+            pass
     for name in preload:
         importlib.import_module(name)
-    seconds = _warm_up(own) if warm else 0.0
     # Runs inherit everything loaded so far; frozen, the garbage collector of a
     # run neither walks it (time) nor touches its pages (copy-on-write memory).
     gc.collect()
@@ -682,9 +633,9 @@ def _child_main(fd: int, launcher: int) -> None:
     except (EOFError, BrokenPipeError, ConnectionResetError):
         code = 4  # the owner went away
     except MemoryError:
-        code = _report(conn, _failed("out of memory", status="budget"))
+        code = _report(conn, _ended(Status.BUDGET, "out of memory"))
     except BaseException as e:  # anything else still ends with a result
-        code = _report(conn, _failed(f"{type(e).__name__}: {e}"))
+        code = _report(conn, _ended(Status.FAILED, f"{type(e).__name__}: {e}"))
     finally:
         os._exit(code)
 
@@ -700,7 +651,7 @@ def _report(conn: Connection | None, result: dict) -> int:
 
 def _solve(conn: Connection, job: dict) -> dict:
     """Run the planner with stop and progress wired to the owner's socket."""
-    from . import planners
+    from .. import planners
 
     state = {"stopped": False, "last": 0.0}
     ppid = os.getppid()
@@ -722,11 +673,9 @@ def _solve(conn: Connection, job: dict) -> dict:
             state["stopped"] = True
         return state["stopped"]
 
-    def progress(p: Any) -> None:
-        body = {"nodes": int(p.nodes), "frontier": int(p.frontier), "best_h": p.best_h,
-                "elapsed": round(float(p.elapsed), 3), "phase": p.phase}
+    def progress(p: Progress) -> None:
         try:
-            conn.send(("progress", finite(body)))
+            conn.send(("progress", p.to_dict()))
         except OSError:
             os._exit(4)
 
@@ -736,5 +685,5 @@ def _solve(conn: Connection, job: dict) -> dict:
             max_mb=job["budget_mb"], progress=progress, stop=stop, options=job["options"],
         )
     except planners.PlannerError as e:
-        return _failed(str(e), planner=job["planner"])
-    return finite(result.to_dict())
+        return _ended(Status.FAILED, str(e), planner=job["planner"])
+    return result.to_dict()

@@ -1,19 +1,25 @@
-"""tiltcore.runner: one planner run per process, with deadline, memory cap, progress and stop.
-
-(Kept with the service tests: the executor is its first user.)
-"""
+"""tiltcore.runs: one planner run per process (deadline, memory cap, progress, stop), and the local pool."""
 
 from __future__ import annotations
 
 import os
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
-from service_support import LONG, PLUGIN, process_gone, tiny_doc
+from procs import process_gone
 from tiltcore import formats
-from tiltcore.runner import Launcher, PlannerRun, describe_exit, run
+from tiltcore.result import Status
+from tiltcore.runs import Launcher, LocalPool, PlannerRun, RunOutcome, Task, describe_exit, run, run_all
+from tiltcore.sim import verify
+from tiltcore.warm import tiny_instances
+
+#: The plugin with planners that misbehave on purpose (tests/tilt_test_planners.py).
+PLUGIN = "tilt_test_planners"
+#: A 40x40 board with 9 tiles that bfs cannot finish within these tests.
+LONG = Path(__file__).resolve().parents[1] / "bench" / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
 
 
 @pytest.fixture(scope="module")
@@ -26,18 +32,18 @@ def launcher():
 
 @pytest.fixture(scope="module")
 def tiny():
-    return formats.from_data(tiny_doc())
+    return tiny_instances()[0]
 
 
 @pytest.fixture(scope="module")
 def big():
-    return formats.loads(LONG.read_text())
+    return formats.load(LONG)
 
 
 def test_a_run_returns_the_planners_verified_result(launcher, tiny):
     out = run(tiny, "bfs", 10, launcher=launcher)
-    assert out.status == "solved" and out.result["moves"] == "W" and out.result["verified"]
-    assert out.killed is None
+    assert out.status == Status.SOLVED and out.result["verified"] and verify(tiny, out.result["moves"])
+    assert out.killed is None and out.pid and out.worker and out.wall_s > 0
 
 
 def test_progress_streams_while_the_planner_works(launcher, big):
@@ -108,19 +114,59 @@ def test_exit_descriptions():
     assert "code 3" in describe_exit(3)
 
 
-def test_run_all_runs_tasks_a_few_at_a_time_and_yields_every_one(launcher, tiny):
-    from tiltcore.runner import Task, run_all
+@pytest.fixture()
+def pool(launcher):
+    p = LocalPool(2, launcher=launcher)
+    yield p
+    p.close()
 
+
+def test_run_all_runs_tasks_a_few_at_a_time_and_yields_every_one(pool, tiny):
     tasks = [Task(i, tiny, "bfs" if i % 2 else "test-crash", 10) for i in range(5)]
-    seen = dict(run_all(tasks, 2, launcher=launcher))
+    seen = dict(run_all(tasks, pool))
     assert sorted(seen) == list(range(5))
-    assert all(seen[i].status == ("solved" if i % 2 else "failed") for i in range(5))
+    assert [seen[i].status for i in range(5)] == [Status.FAILED, Status.SOLVED] * 2 + [Status.FAILED]
+    assert not pool.keys()
 
 
-def test_run_all_stops_when_asked(launcher, tiny):
-    from tiltcore.runner import Task, run_all
-
+def test_run_all_stops_when_asked(pool, tiny):
     tasks = (Task(i, tiny, "test-sleep", 60) for i in range(10))
     progress = []
-    out = list(run_all(tasks, 2, launcher=launcher, on_progress=lambda k, p: progress.append(k), stop=lambda: bool(progress)))
-    assert len(out) == 2 and all(o.status == "cancelled" for _, o in out)
+    out = list(run_all(tasks, pool, on_progress=lambda k, p: progress.append(k), stop=lambda: bool(progress)))
+    assert len(out) == 2 and all(o.status == Status.CANCELLED for _, o in out)
+
+
+def test_the_pool_reports_start_progress_and_end_of_each_run(pool, big):
+    pool.submit(Task("a", big, "bfs", 1.0))
+    kinds: list[str] = []
+    end = time.monotonic() + 30
+    while "done" not in kinds and time.monotonic() < end:
+        for ev in pool.events(0.1):
+            assert ev.key == "a"
+            kinds.append(ev.kind)
+            if ev.kind == "started":
+                assert ev.where["kind"] == "local" and ev.where["pid"] > 0
+            elif ev.kind == "done":
+                assert ev.outcome.status == Status.TIMEOUT
+    assert kinds[0] == "started" and "progress" in kinds and kinds[-1] == "done"
+
+
+def test_a_pool_fills_no_more_slots_than_it_has(pool, tiny):
+    assert pool.free() == 2
+    pool.submit(Task(1, tiny, "test-sleep", 60))
+    pool.submit(Task(2, tiny, "test-sleep", 60))
+    assert pool.free() == 0 and sorted(pool.keys()) == [1, 2]
+    for key in pool.keys():
+        pool.cancel(key)
+    ended = {}
+    end = time.monotonic() + 30
+    while len(ended) < 2 and time.monotonic() < end:
+        ended.update({ev.key: ev.outcome for ev in pool.events(0.1) if ev.kind == "done"})
+    assert {k: o.status for k, o in ended.items()} == {1: Status.CANCELLED, 2: Status.CANCELLED}
+    assert pool.free() == 2
+
+
+def test_an_outcome_survives_a_round_trip_through_a_dict(launcher, tiny):
+    out = run(tiny, "bfs", 10, launcher=launcher)
+    back = RunOutcome.from_dict(out.to_dict())
+    assert back == out and isinstance(back.status, Status)
