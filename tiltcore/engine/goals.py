@@ -214,6 +214,45 @@ def tile_h(t, x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw):
     return h_mmp(np.int64(d), t, x, pw)
 
 
+@njit(cache=True, inline="always")
+def tile_bound(t, x, hmode, dfp, d_area, thresh, weight, pw):
+    """A lower bound of :func:`tile_h` that needs no distance row.
+
+    Exact where tile_h reads no row (h_DFP, h_MMPT away from the target
+    area, unreachable cells); otherwise the taxicab distance, which h_MMP
+    never goes below (a shortest path is at least that long).
+    """
+    if hmode == DFP:
+        d = dfp[t]
+        if d < 0:
+            return INF
+        return np.int64(d)
+    if hmode == MMPT:
+        da_t = d_area[t]
+        da_x = d_area[x]
+        if da_t < 0 or da_x < 0:
+            return INF
+        far = max(da_t, da_x)
+        if far > thresh:
+            v = np.int64(weight) * far
+            if v >= H_SOFT_CAP:
+                v = H_SOFT_CAP + min(np.int64(far), 2000)
+            return v
+    return np.int64(abs(t % pw - x % pw) + abs(t // pw - x // pw))
+
+
+@njit(cache=True, inline="always")
+def _partner_bound(pos, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw):
+    """The smallest :func:`tile_bound` over the partners of first tile ``i`` (destination ``x``)."""
+    lb = INF
+    for j in range(need_lo, need_hi):
+        if j != i:
+            v = tile_bound(pos[j], x, hmode, dfp, d_area, thresh, weight, pw)
+            if v < lb:
+                lb = v
+    return lb
+
+
 # -- incremental steps ------------------------------------------------------------------
 
 
@@ -326,17 +365,39 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
     else:
         if m > 1:
             return PRUNED, 0, False
-        # the first step: any two free tiles of the two kinds may pair up
-        for i in range(G.first_lo, G.first_hi):
-            x = pos[i] + G.dest_off
-            row = -1
-            if needs_row(hmode, d_area, thresh, x):
-                row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-            for j in range(G.need_lo, G.need_hi):
-                if j != i:
-                    v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                    if v < best:
-                        best = v
+        # The first step: any two free tiles of the two kinds may pair up.
+        # A distance row per first tile is a board-wide search on a cache
+        # miss, so a first tile is only looked at closely when a lower
+        # bound of its best partner's value beats the best so far (the
+        # result is the same minimum), the most promising one first.
+        first_lo = G.first_lo
+        first_hi = G.first_hi
+        need_lo = G.need_lo
+        need_hi = G.need_hi
+        dest_off = G.dest_off
+        lead = -1
+        lead_lb = INF
+        for i in range(first_lo, first_hi):
+            lb = _partner_bound(pos, i, pos[i] + dest_off, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw)
+            if lb < lead_lb:
+                lead_lb = lb
+                lead = i
+        if lead >= 0:
+            for k in range(first_lo - 1, first_hi):
+                i = lead if k < first_lo else k
+                if k >= first_lo and (k == lead or best <= lead_lb):
+                    continue
+                x = pos[i] + dest_off
+                if k >= first_lo and _partner_bound(pos, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw) >= best:
+                    continue
+                row = -1
+                if needs_row(hmode, d_area, thresh, x):
+                    row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+                for j in range(need_lo, need_hi):
+                    if j != i:
+                        v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                        if v < best:
+                            best = v
     if best >= INF:
         return PRUNED, 0, False
     return best * G.scale, 0, False
