@@ -9,10 +9,14 @@ import os
 import signal
 
 import httpx
+import pytest
 
 from service_support import LiveServer, create_board, process_gone, submit, tiny_doc, wait_job, wait_progress
 from tiltcore import formats
 from tiltcore.sim import verify
+
+#: Every test starts a service of its own (several seconds each, more under load).
+pytestmark = pytest.mark.slow
 
 
 def test_create_solve_poll_fetch_and_verify(live):
