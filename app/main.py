@@ -46,18 +46,12 @@ problem.
 
 
 def _viewer_module(settings: Settings) -> Any:
-    """The viewer package, if it is installed and not switched off."""
+    """The viewer package, unless it is switched off (a broken one fails the start, loudly)."""
     if not settings.viewer:
         return None
-    try:
-        from . import viewer
-    except ImportError as e:
-        log.info("viewer not available (%s)", e)
-        return None
-    except Exception:  # a broken viewer must not keep the API down
-        log.exception("the viewer module failed to import; serving the API without it")
-        return None
-    return viewer if hasattr(viewer, "Viewer") else None
+    from . import viewer
+
+    return viewer
 
 
 def _start_viewer(module: Any, settings: Settings, token: str | None = None) -> Any:
@@ -155,6 +149,7 @@ def _openapi(app: FastAPI) -> dict:
         spec["components"]["schemas"].pop(name, None)
     _integer_bounds(spec)
     _state_limits(spec, app.state.settings)
+    _links(spec)
     for path, ops in spec.get("paths", {}).items():
         for op in ops.values():
             # Any route: the HTTP server itself refuses requests it cannot read (a request line or
@@ -191,6 +186,33 @@ def _integer_bounds(node: Any) -> None:
                 node[key] = MAX_ID if value >= MAX_ID else -MAX_ID - 1 if value <= -MAX_ID - 1 else int(value)
     for value in node.values():
         _integer_bounds(value)
+
+
+def _links(spec: dict) -> None:
+    """OpenAPI links from what a creation answers to the routes that take its id (for clients and fuzzers)."""
+    paths = spec.get("paths", {})
+
+    def ref(path: str, method: str) -> str:
+        return "#/paths/" + path.replace("~", "~0").replace("/", "~1") + "/" + method
+
+    def link(source: tuple[str, str, str], param: str, targets: list[tuple[str, str]]) -> None:
+        path, method, status = source
+        response = paths.get(path, {}).get(method, {}).get("responses", {}).get(status)
+        if response is None:
+            return
+        out = response.setdefault("links", {})
+        for tpath, tmethod in targets:
+            if tmethod in paths.get(tpath, {}):
+                name = (tmethod + tpath.replace("/api", "").replace("{", "").replace("}", "")).replace("/", "_")
+                out[name] = {"operationRef": ref(tpath, tmethod), "parameters": {param: "$response.body#/id"}}
+
+    link(("/api/boards", "post", "201"), "board_id",
+         [("/api/boards/{board_id}", "get"), ("/api/boards/{board_id}/instance", "get"),
+          ("/api/boards/{board_id}/simulate", "post"), ("/api/boards/{board_id}", "delete")])
+    link(("/api/jobs", "post", "202"), "job_id",
+         [("/api/jobs/{job_id}", "get"), ("/api/jobs/{job_id}/solution", "get"), ("/api/jobs/{job_id}/frames", "get"),
+          ("/api/jobs/{job_id}/progress", "get"), ("/api/jobs/{job_id}/events", "get"),
+          ("/api/jobs/{job_id}/cancel", "post")])
 
 
 def _state_limits(spec: dict, s: Settings) -> None:
