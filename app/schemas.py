@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-JobStatus = Literal["queued", "running", "solved", "infeasible", "timeout", "cancelled", "failed"]
+from tiltcore.result import JOB_STATES
+
+#: The states a job can be in: tiltcore's status words less ``budget`` (a job out of budget is failed).
+JobStatus = StrEnum("JobStatus", {s.name: s.value for s in JOB_STATES})
 #: Largest id the store can hold (SQLite integers are 64-bit).
 MAX_ID = 2**63 - 1
 #: Largest board side any setting allows; the service's own limit is in the OpenAPI document and /api/health.

@@ -25,7 +25,7 @@ services:
       dockerfile: docker/Dockerfile
     # One planner run at a time per worker thread; the runs' memory caps are
     # the service's (TILT_JOB_MAX_MB) or a share of the worker's RAM.
-    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--memory-limit", "0", "--no-dashboard", "--preload", "tiltcore.bench"]
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--memory-limit", "0", "--no-dashboard", "--preload", "tiltcore.runs.worker"]
     depends_on:
       - scheduler
     deploy:

@@ -10,7 +10,7 @@ from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
-from tiltcore import formats
+from tiltcore import formats, generate
 from tiltcore.formats import FormatError
 from tiltcore.model import Instance, InstanceError
 from tiltcore.moves import Move, TooLong, expand, replay as replay_moves, to_string
@@ -166,13 +166,9 @@ def _generate(ctx: Context, data: dict) -> tuple[Instance, dict]:
         raise ApiError(422, "generate.size", f"{p.size} exceeds the limit of {s.max_side} cells per side")
     if p.target_size + p.extra > s.max_tiles:
         raise ApiError(422, "generate.extra", f"{p.target_size + p.extra} tiles exceed the limit of {s.max_tiles}")
-    try:
-        from tiltcore import generate as gen
-    except ImportError:
-        raise ApiError(501, "generate", "the instance generator is not available in this version") from None
     params = p.model_dump()
     try:
-        inst = gen.generate(**params, name=req.name) if req.name else gen.generate(**params)
+        inst = generate.generate(**params, name=req.name) if req.name else generate.generate(**params)
     except ValueError as e:
         field = getattr(e, "field", None)
         problem = getattr(e, "problem", None) or str(e)
