@@ -70,7 +70,24 @@ def from_data(data: Any, source: str | None = None) -> Instance:
 
 
 def loads(text: str | bytes, source: str | None = None) -> Instance:
-    """An instance from JSON text of either format."""
+    """An instance from JSON text of either format, told apart by content.
+
+    Parameters
+    ----------
+    text : str or bytes
+        A native tilt document or a 2023 reference instance.
+    source : str, optional
+        Where the text came from, for error messages.
+
+    Returns
+    -------
+    Instance
+
+    Raises
+    ------
+    FormatError
+        With ``field`` and ``problem`` naming what is wrong.
+    """
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
@@ -81,7 +98,13 @@ def loads(text: str | bytes, source: str | None = None) -> Instance:
 
 
 def load(path: str | Path) -> Instance:
-    """An instance from a file of either format."""
+    """An instance from a file of either format (see :func:`loads`).
+
+    Raises
+    ------
+    FormatError
+        For an unreadable file too, with the path as its source.
+    """
     p = Path(path)
     try:
         text = p.read_bytes()
@@ -91,11 +114,27 @@ def load(path: str | Path) -> Instance:
 
 
 def dumps(inst: Instance, to: str = "native", indent: int | None = None) -> str:
+    """The instance as JSON text.
+
+    Parameters
+    ----------
+    inst : Instance
+    to : {"native", "reference"}
+        The versioned native format, or the 2023 reference format.
+    indent : int, optional
+        Pretty-print with this indent; compact by default.
+
+    Returns
+    -------
+    str
+        Text that :func:`loads` reads back to an equal instance.
+    """
     data = to_native(inst) if to == "native" else to_reference(inst)
     return json.dumps(data, indent=indent, separators=None if indent else (",", ":"))
 
 
 def save(inst: Instance, path: str | Path, to: str = "native") -> None:
+    """Write the instance to ``path`` in format ``to`` (see :func:`dumps`)."""
     Path(path).write_text(dumps(inst, to, indent=None if to == "reference" else 1) + "\n")
 
 

@@ -136,8 +136,26 @@ class Tile:
 class Instance:
     """A board with tiles, glue rules and a target shape X at a target place.
 
-    ``target`` holds the target's cells; ``target_tiles`` keeps the glues and
-    colours the reference format stores with them (informational only).
+    Validated on construction (:func:`validate`): bad fields raise
+    :class:`InstanceError` naming the field and the problem.
+
+    Parameters
+    ----------
+    board : Board
+        The grid: ``width x height`` cells, each open or blocked.
+    tiles : tuple of Tile
+        Positions and edge glues ``(N, E, S, W)``; at most one is the fixed seed.
+    glue_rules : GlueRules
+        Which label pairs stick (symmetric; reflexive when equal labels stick).
+    target : tuple of (x, y)
+        The cells of the target polyomino X, where it must stand.
+    name : str, optional
+        A label carried by both file formats.
+    target_tiles : tuple of Tile
+        The glues and colours the reference format stores with the target
+        (informational only).
+    meta : dict
+        Generator parameters and anything else a file carried along.
     """
 
     board: Board

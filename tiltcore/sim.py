@@ -44,7 +44,25 @@ class Frame:
 
 
 class Simulator:
-    """Steps one configuration of an instance; keeps the state as cell indices."""
+    """Steps one configuration of an instance; keeps the state as cell indices.
+
+    The one home of the tilt rules outside the search: every step goes
+    through the same compiled kernel the planners use, so what the
+    simulator replays is exactly what they searched.
+
+    Parameters
+    ----------
+    instance : Instance
+        The board, tiles and target; the configuration starts at its tiles' positions.
+    arrays : Arrays, optional
+        The instance compiled to integer arrays, when the caller already has them.
+
+    Examples
+    --------
+    >>> sim = Simulator(instance)
+    >>> sim.step("W"), sim.tilt("S")   # did anything move?
+    >>> sim.assembled                  # does a polyomino equal the target?
+    """
 
     def __init__(self, instance: Instance, arrays: Arrays | None = None):
         self.instance = instance
@@ -91,7 +109,18 @@ class Simulator:
 
     # -- moves -------------------------------------------------------------
     def step(self, move: str) -> bool:
-        """One step in direction ``move``; returns whether anything moved."""
+        """One step of every polyomino that is not blocked.
+
+        Parameters
+        ----------
+        move : str
+            One of ``N``, ``E``, ``S``, ``W``.
+
+        Returns
+        -------
+        bool
+            Whether anything moved (a step that moves nothing is no step).
+        """
         a, s = self.a, self._s
         d = DIRECTIONS.index(move)
         moved = K.full_step(
@@ -103,7 +132,13 @@ class Simulator:
         return bool(moved)
 
     def tilt(self, move: str) -> bool:
-        """A full tilt: steps in ``move`` until nothing moves."""
+        """A full tilt: steps in ``move`` until nothing moves.
+
+        Returns
+        -------
+        bool
+            Whether anything moved at all.
+        """
         moved = False
         while self.step(move):
             moved = True
