@@ -88,7 +88,9 @@ def test_replay_json_matches_the_recorded_final_frame(capsys, tmp_path: Path, co
     fixed = {tuple(c) for c in trace["instance"]["board"].get("fixed_tiles", [])}
     for t, r in zip(got["tiles"], ref_tiles):
         assert t["glues"] == r["glues"] and t["fixed"] == ((r["x"], r["y"]) in fixed)
-    assert isinstance(got["assembled"], bool)
+    target = formats.from_data(trace["instance"]).target_set
+    recorded = any(frozenset(tuple(last["xy"][i]) for i in poly) == target for poly in last["polyominoes"])
+    assert got["assembled"] is recorded
 
 
 def test_replay_reports_assembly(capsys, tmp_path: Path) -> None:

@@ -20,16 +20,12 @@ from tiltcore.moves import MoveScriptError, TooLong, expand
 from tiltcore.sim import MoveError
 
 from .. import schemas
+from ..auth import need
 from ..errors import ApiError, not_found
 from .boards import apply_start, load_board
 from .deps import Ctx
 
-try:  # access control, where the service has it
-    from ..auth import need as _need
-
-    _READ: list[Any] = [_need("read")]
-except ImportError:  # pragma: no cover - a service without roles
-    _READ = []
+_READ: list[Any] = [need("read")]
 
 router = APIRouter(tags=["exports"])
 
@@ -49,7 +45,7 @@ def _error(code: int, why: str) -> dict:
 
 
 _AUTH = {401: _error(401, "no token, or one the service does not know (only when the service has tokens)"),
-         403: _error(403, "the token's role is too low (read is enough)")} if _READ else {}
+         403: _error(403, "the token's role is too low (read is enough)")}
 
 
 class _Slot:

@@ -51,7 +51,11 @@ def test_the_scheduler_setting_picks_the_dask_executor(tmp_path, cluster):
     settings = make_settings(tmp_path / "t.db", dask_scheduler=cluster)
     store = Store(settings.db).open()
     try:
-        assert isinstance(create_executor(settings, store), dask_jobs.DaskExecutor)
+        ex = create_executor(settings, store)
+        assert isinstance(ex, dask_jobs.DaskExecutor) and ex.address == cluster
+        assert ex.stats() == {"kind": "dask", "workers": 0, "running": 0, "ready": False, "alive": False,
+                              "scheduler": cluster, "connect_failures": 0, "last_error": None,
+                              "job_max_mb": settings.job_max_mb}
     finally:
         store.close()
 
@@ -72,9 +76,11 @@ def test_progress_reaches_the_store_and_cancel_reaches_the_worker(tmp_path, clus
     with dask_client(tmp_path, cluster) as c:
         bid = create_board(c, long_doc)
         job = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
-        assert job["progress"]["nodes"] > 0 and job["progress"]["elapsed"] is not None
+        assert job["progress"]["nodes"] > 0 and 0 < job["progress"]["elapsed"] < 120
+        assert job["worker_pid"] > 0
         r = c.post(f"/api/jobs/{job['id']}/cancel")
-        assert r.status_code in (200, 202), r.text
+        # 200 once the job has ended within the route's wait, 202 while the worker is still stopping it
+        assert (r.status_code, r.json()["status"]) in {(200, "cancelled"), (202, "running")}, r.text
         done = wait_job(c, job["id"])
         assert done["status"] == "cancelled", done
         assert process_gone(job["worker_pid"])  # the planner's process on the worker is gone

@@ -140,9 +140,8 @@ class DaskPool:
         tag = next(self._count)
         event = f"{self.topic}-stop-{tag}"
         fut = self.client.submit(
-            run_remote, task.instance, task.planner, task.timeout, options=task.options, max_nodes=task.max_nodes,
-            max_mb=self.max_mb, grace=self.grace, preload=self.preload, stop_event=event, topic=self.topic, tag=tag,
-            key=f"tilt-run-{task.planner}-{tag}-{uuid.uuid4().hex[:8]}", pure=False,
+            run_remote, task, max_mb=self.max_mb, grace=self.grace, preload=self.preload, stop_event=event,
+            topic=self.topic, tag=tag, key=f"tilt-run-{task.planner}-{tag}-{uuid.uuid4().hex[:8]}", pure=False,
         )
         fut.add_done_callback(lambda _: self._flag.set())
         self._tags[tag] = task.key

@@ -11,9 +11,8 @@ import threading
 import time
 from typing import Any, Callable, Sequence
 
-from ..model import Instance
 from ..result import Status
-from .pool import default_max_mb
+from .pool import Task, default_max_mb
 from .process import Launcher, PlannerRun, RunOutcome, load_average
 
 #: Seconds between two looks at a run's stop event.
@@ -84,12 +83,8 @@ def _remote_stop(event_name: str | None) -> Callable[[], bool]:
 
 
 def run_remote(
-    instance: Instance,
-    planner: str,
-    timeout: float,
+    task: Task,
     *,
-    options: dict | None = None,
-    max_nodes: int | None = None,
     max_mb: float | None = None,
     grace: float = 3.0,
     preload: Sequence[str] = (),
@@ -97,7 +92,7 @@ def run_remote(
     topic: str | None = None,
     tag: Any = None,
 ) -> dict:
-    """Do one run on the Dask worker this task landed on, in a process of its own.
+    """Do ``task`` on the Dask worker it landed on, in a process of its own.
 
     ``stop_event`` names a distributed Event that stops the run when set;
     with ``topic``, the run's start (``{"tag", "event": "started", "pid",
@@ -115,7 +110,8 @@ def run_remote(
     stop = _remote_stop(stop_event)
     if stop():
         return RunOutcome.ended(Status.CANCELLED, "cancelled", worker=worker.address, load=load_average()).to_dict()
-    run = PlannerRun(lau, instance, planner, timeout, options=options, max_nodes=max_nodes, max_mb=max_mb, grace=grace)
+    run = PlannerRun(lau, task.instance, task.planner, task.timeout, options=task.options, max_nodes=task.max_nodes,
+                     max_mb=max_mb, grace=grace)
     run.start()
 
     def publish(msg: dict) -> None:
