@@ -60,6 +60,7 @@ class Stats:
     nodes: int = 0
     tilings: int = 0
     capped: int = 0
+    stranded: int = 0
     peak_mb: float = 0.0
     extra: dict = field(default_factory=dict)
 
@@ -270,6 +271,10 @@ class Builder:
                 status, more, after = self.step(state, goal, key, limits, phase)
                 if status != "solved":
                     continue
+                grown = mask | orders.bits(group)
+                if self.seed and self._stranded(after, [cells[i] for i in range(n) if not grown >> i & 1], kinds):
+                    self.stats.stranded += 1
+                    continue
                 done = extend(mask | orders.bits(group), placed + list(new), after, moves + more)
                 if done is not None:
                     return done
@@ -285,6 +290,23 @@ class Builder:
             if done is not None:
                 return done
         return None
+
+    def _stranded(self, state: np.ndarray, left: list[int], kinds: dict[int, int]) -> bool:
+        """True if some cell still to build has no free tile of its kind that can get there.
+
+        With a seed, the seed's polyomino and the cells where it would catch
+        a tile only grow, and walls stay: a tile cut off from its cell now
+        stays cut off, so the order cannot be finished from ``state``.
+        """
+        a, sc = self.a, self.scratch
+        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
+        labels = sc.labels.copy()
+        for c in left:
+            lo, hi = self.groups.get(kinds[c], (0, 0))
+            dist = self._dfp_map(state, kinds[c], c)
+            if not any(labels[i] != labels[0] and dist[state[i]] >= 0 for i in range(lo, hi)):
+                return True
+        return False
 
     def _ranked_starts(self, orders: BuildingOrders, cells: list[int], kinds: dict[int, int], state: np.ndarray) -> list[int]:
         """The cells a building order may start with, the easiest first pair first.
