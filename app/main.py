@@ -58,7 +58,8 @@ def _start_viewer(module: Any, settings: Settings, token: str | None = None) -> 
     if module is None:
         return None
     try:
-        v = module.Viewer(settings.api_url, settings.host, settings.viewer_port, token=token)
+        # The scene server listens on loopback only: browsers reach it through /viewer/ws on the API's port.
+        v = module.Viewer(settings.api_url, "127.0.0.1", settings.viewer_port, token=token)
         v.start()
         return v
     except Exception:  # the API runs without a viewer rather than not at all
@@ -264,8 +265,9 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     app.state.announce = announce
     app.state.ctx = None
     app.state.tokens = tokens
-    # The viewer reads and submits through the API like any client: with tokens it gets one of its own.
-    app.state.viewer_token = tokens.add_internal("viewer", "write").secret if tokens is not None else None
+    # The viewer reads through the API like any client: with tokens it gets a read token of its own
+    # (each browser's jobs go out with that browser's own token).
+    app.state.viewer_token = tokens.add_internal("viewer", "read").secret if tokens is not None else None
     install(app)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     app.add_middleware(AuthGate, tokens=tokens)  # outermost: 401 before anything reads the request

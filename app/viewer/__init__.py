@@ -20,7 +20,7 @@ import viser
 from tiltcore.model import Instance
 
 from .api import ServiceClient, ServiceError, base_url
-from .page import PAGE_KEY, make_router, parse_page
+from .page import PAGE_KEY, caller_of_port, make_router, parse_page
 from .session import Session
 
 __all__ = ["Viewer", "Session", "ServiceError", "router"]
@@ -108,8 +108,21 @@ class Viewer:
         self.api.close()
         self.api = ServiceClient(self.api_url, token=self.token)
 
+    def _browser(self, client: viser.ClientHandle) -> tuple[object, str | None] | None:
+        """The caller and token behind this scene connection, when it came through /viewer/ws."""
+        try:
+            conn = self.server._websock_server._live_connections[client.client_id]  # type: ignore[union-attr]
+            return caller_of_port(int(conn.remote_address[1]))
+        except (AttributeError, KeyError, TypeError, IndexError):
+            return None
+
     def _connect(self, client: viser.ClientHandle) -> None:
         session = Session(self, client)
+        browser = self._browser(client)
+        caller, token = browser if browser else (None, None)
+        if token:  # the browser's own token: its jobs are its own, and the API says what it may do
+            session.api = ServiceClient(self.api_url, token=token)
+        may_submit = self.token is None or getattr(caller, "role", "read") in ("write", "admin")
         with self._lock:
             self.sessions[client.client_id] = session
         try:
@@ -118,6 +131,10 @@ class Viewer:
             path = None
         try:
             session.open(parse_page(path))
+            if not may_submit:
+                session.solve_button.disabled = True
+                session.solve_status.content = ("<div style='font-size:0.85em'><i>Solving needs a token with role "
+                                                "write; this one may look, play and tilt.</i></div>")
         except Exception as e:  # never leave a tab blank without a word
             log.exception("viewer session %s failed to open %s", client.client_id, path)
             session.ready.set()
@@ -128,23 +145,27 @@ class Viewer:
             session = self.sessions.pop(client.client_id, None)
         if session is not None:
             session.close()
+            if session.api is not self.api:
+                session.api.close()
 
     # -- jobs -----------------------------------------------------------------------------
     def submit_from(self, board_id: str | None, instance: Instance, planner: str, timeout_s: float,
-                    moved: bool) -> str:
+                    moved: bool, api: ServiceClient | None = None) -> str:
         """Submit a solve job for ``instance`` (a board's tiles possibly moved); the job id.
 
         A moved configuration goes to the service as the job's start positions
         (``tiles``); a service without that field gets it as a new board.
+        ``api`` is the session's client (the browser's token), if it has one.
         """
+        api = api or self.api
         if board_id is None:
-            return self.api.submit(self.api.create_board(instance), planner, timeout_s)
+            return api.submit(api.create_board(instance), planner, timeout_s)
         if not moved:
-            return self.api.submit(board_id, planner, timeout_s)
+            return api.submit(board_id, planner, timeout_s)
         tiles = [[t.x, t.y] for t in instance.tiles]
         try:
-            return self.api.submit(board_id, planner, timeout_s, extra={"tiles": tiles})
+            return api.submit(board_id, planner, timeout_s, extra={"tiles": tiles})
         except ServiceError as e:
             if e.status != 422 or not e.field.startswith("tiles"):
                 raise
-        return self.api.submit(self.api.create_board(instance), planner, timeout_s)
+        return api.submit(api.create_board(instance), planner, timeout_s)

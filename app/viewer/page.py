@@ -2,7 +2,10 @@
 
 It is viser's own single-file client with a short script in front that
 
-- points the client at the viser server's port (viser reads ``?websocket=``),
+- points the client at ``/viewer/ws`` on the page's own origin (viser reads
+  ``?websocket=``): the service passes that websocket on to the scene server,
+  which listens on loopback only, so a browser needs the API's port alone and
+  meets the same token check there as everywhere else,
 - answers viser's localStorage read of ``tilt.page`` with this tab's path, so
   the Python side learns per tab which board or job to show (tabs share
   localStorage, so the answer comes from ``location``, never from storage),
@@ -13,15 +16,24 @@ It is viser's own single-file client with a short script in front that
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import html
+import logging
 import re
+import socket
+import threading
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import viser
-from fastapi import APIRouter
+from fastapi import APIRouter, WebSocket
 from fastapi.responses import HTMLResponse
+
+log = logging.getLogger("tilt.viewer")
+#: Largest scene message passed on (viser's own limit).
+MAX_MESSAGE = 50 * 2**20
 
 PAGE_KEY = "tilt.page"
 
@@ -34,9 +46,9 @@ _SCRIPT = """<script>
     return getItem.call(this, k);
   };
   var q = new URLSearchParams(location.search);
-  if (!q.has("websocket")) {
+  if (!q.has("websocket")) {  /* the scene comes through this origin (scene server: loopback port %(port)d) */
     var scheme = location.protocol === "https:" ? "wss://" : "ws://";
-    q.set("websocket", scheme + location.hostname + ":%(port)d");
+    q.set("websocket", scheme + location.host + "/viewer/ws");
     history.replaceState(null, "", location.pathname + "?" + q.toString());
   }
   var ARROWS = {ArrowUp: 1, ArrowDown: 1, ArrowLeft: 1, ArrowRight: 1};
@@ -72,12 +84,99 @@ def parse_page(path: str | None) -> tuple[str, str] | None:
     return (m.group(1), m.group(2)) if m else None
 
 
+# -- who is behind each scene connection ------------------------------------------------
+
+_callers: dict[int, tuple[Any, str | None]] = {}
+_callers_lock = threading.Lock()
+
+
+def caller_of_port(port: int) -> tuple[Any, str | None] | None:
+    """The caller (and token) of the proxied connection that reaches the scene server from ``port``."""
+    with _callers_lock:
+        return _callers.get(port)
+
+
+def _bearer_or_cookie(ws: WebSocket) -> str | None:
+    from ..auth import COOKIE, bearer
+
+    return bearer(ws.headers.get("authorization")) or ws.cookies.get(COOKIE)
+
+
+async def proxy_scene(ws: WebSocket, port: int) -> None:
+    """Pass a browser's websocket on to the scene server on loopback ``port``, both ways, until either side ends.
+
+    The upstream connection leaves from a port chosen first, so the scene's
+    session can tell whose connection it is (:func:`caller_of_port`).
+    """
+    from websockets.asyncio.client import connect
+    from websockets.exceptions import ConnectionClosed
+
+    caller = ws.scope.get("state", {}).get("caller")
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setblocking(False)
+    sock.bind(("127.0.0.1", 0))
+    local = sock.getsockname()[1]
+    with _callers_lock:
+        _callers[local] = (caller, _bearer_or_cookie(ws) if getattr(caller, "name", None) else None)
+    try:
+        try:
+            await asyncio.get_running_loop().sock_connect(sock, ("127.0.0.1", port))
+            upstream = await connect(f"ws://127.0.0.1:{port}/", sock=sock, subprotocols=ws.scope.get("subprotocols") or None,
+                                     compression=None, max_size=MAX_MESSAGE, proxy=None, open_timeout=10)
+        except (OSError, asyncio.TimeoutError, Exception) as e:  # the scene server is down or refused us
+            log.warning("scene websocket not passed on: %s", e)
+            sock.close()
+            await ws.close(code=1011)
+            return
+        await ws.accept(subprotocol=upstream.subprotocol)
+
+        async def down() -> None:
+            async for message in upstream:
+                if isinstance(message, bytes):
+                    await ws.send_bytes(message)
+                else:
+                    await ws.send_text(message)
+
+        async def up() -> None:
+            while True:
+                message = await ws.receive()
+                if message["type"] == "websocket.disconnect":
+                    return
+                data = message.get("bytes")
+                await upstream.send(data if data is not None else message.get("text") or "")
+
+        tasks = [asyncio.ensure_future(down()), asyncio.ensure_future(up())]
+        try:
+            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError, ConnectionClosed, RuntimeError, Exception):
+                    await t
+            with contextlib.suppress(Exception):
+                await upstream.close()
+            with contextlib.suppress(Exception):
+                await ws.close()
+    finally:
+        with _callers_lock:
+            _callers.pop(local, None)
+
+
 def make_router(viewer_port: Callable[[], int | None]) -> APIRouter:
-    """Routes that serve the viewer page; the path carries the board or job id.
+    """Routes that serve the viewer page (the path carries the board or job id) and pass its scene websocket on.
 
     ``viewer_port`` says where the running scene server listens (None: none runs).
     """
     router = APIRouter(tags=["viewer"])
+
+    @router.websocket("/viewer/ws")
+    async def viewer_socket(ws: WebSocket) -> None:
+        port = viewer_port()
+        if port is None:
+            await ws.close(code=1013)
+            return
+        await proxy_scene(ws, port)
 
     def page(title: str) -> HTMLResponse:
         port = viewer_port()

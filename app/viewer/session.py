@@ -560,7 +560,7 @@ class Session:
             timeout = float(self.timeout_number.value)
         self.solve_status.content = "<div style='font-size:0.85em'><i>Submitting…</i></div>"
         try:
-            job_id = self.viewer.submit_from(self.board_id, base, planner, timeout, moved=bool(path))
+            job_id = self.viewer.submit_from(self.board_id, base, planner, timeout, moved=bool(path), api=self.api)
         except ServiceError as e:
             self.solve_status.content = f"<span style='color:#b00020'>{html.escape(str(e))}</span>"
             return None

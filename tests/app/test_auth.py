@@ -289,3 +289,64 @@ def test_a_schema_1_database_migrates(tmp_path: Path) -> None:
         assert store.conn().execute("PRAGMA user_version").fetchone()[0] == len(MIGRATIONS)
     finally:
         store.close()
+
+
+# -- one port for the browser: the scene websocket through the API's port ----------------------
+
+
+def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: Path) -> None:
+    """With tokens, /viewer/ws refuses a browser without the cookie and passes the scene on with it."""
+    pytest.importorskip("viser")
+    import asyncio
+    import threading
+
+    import uvicorn
+    import viser
+    from websockets.asyncio.client import connect
+    from websockets.exceptions import InvalidStatus
+
+    from app.viewer import page
+
+    (tmp_path / "tokens").write_text(TOKENS)
+    port, scene_port = free_port(), free_port()
+    settings = Settings.from_env({}, db=tmp_path / "tilt.db", host="127.0.0.1", port=port, viewer=True,
+                                 viewer_port=scene_port, workers=1, api_tokens=tmp_path / "tokens")
+    app = create_app(settings)
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        end = time.monotonic() + 60
+        while not server.started:
+            assert thread.is_alive() and time.monotonic() < end, "the service did not start"
+            time.sleep(0.05)
+        viewer = app.state.ctx.links.viewer
+        assert viewer is not None and viewer.port is not None
+        # the scene server itself listens on loopback only
+        assert viewer.server.get_host() in ("127.0.0.1", "localhost")
+        url = f"ws://127.0.0.1:{port}/viewer/ws"
+        proto = [f"viser-v{viser.__version__}"]
+
+        async def refused() -> int:
+            try:
+                async with connect(url, subprotocols=proto):
+                    return 0
+            except InvalidStatus as e:
+                return e.response.status_code
+
+        async def through(cookie: str) -> tuple[str | None, bytes | str, list]:
+            async with connect(url, subprotocols=proto, additional_headers={"Cookie": f"tilt_token={cookie}"},
+                               max_size=None) as ws:
+                first = await asyncio.wait_for(ws.recv(), 30)
+                seen = [v[0].role for v in page._callers.values() if v[0] is not None]
+                return ws.subprotocol, first, seen
+
+        assert asyncio.run(refused()) == 403
+        sub, first, roles = asyncio.run(through(READ))
+        assert sub == proto[0] and first  # the scene server's first message came back through the API port
+        assert roles == ["read"]
+        page_ok = httpx.get(f"http://127.0.0.1:{port}/viewer/board/1", cookies={"tilt_token": READ})
+        assert page_ok.status_code == 200 and "/viewer/ws" in page_ok.text
+    finally:
+        server.should_exit = True
+        thread.join(30)

@@ -131,7 +131,7 @@ def test_viewer_pages_name_their_board_or_job():
     assert parse_page("/viewer/job/7/") == ("job", "7")
     assert parse_page("/viewer") is None and parse_page(None) is None
     html = page_html(8123, "tilt · board 3")
-    assert ":8123" in html and PAGE_KEY in html and "<title>tilt · board 3</title>" in html
+    assert "/viewer/ws" in html and "port 8123" in html and PAGE_KEY in html and "<title>tilt · board 3</title>" in html
     assert html.index("Storage.prototype.getItem") < html.index('<script data-p=')  # before viser's client
 
 
