@@ -44,6 +44,7 @@ class Settings:
     access_log: bool = False
     workers: int = 1
     dask_scheduler: str | None = None
+    dask_security: Path | None = None
     planner_modules: tuple[str, ...] = ()
     # limits
     max_side: int = 256
@@ -78,6 +79,7 @@ class Settings:
             "access_log": _get(env, "TILT_ACCESS_LOG", _flag, False),
             "workers": _get(env, "TILT_WORKERS", int, workers_default, 1, 1024),
             "dask_scheduler": _get(env, "TILT_DASK_SCHEDULER", str, None) or None,
+            "dask_security": Path(d) if (d := _get(env, "TILT_DASK_SECURITY", str, "").strip()) else None,
             "planner_modules": tuple(m.strip() for m in _get(env, "TILT_PLANNER_MODULES", str, "").split(",") if m.strip()),
             "max_side": _get(env, "TILT_MAX_SIDE", int, 256, 1, 1000),
             "max_tiles": _get(env, "TILT_MAX_TILES", int, 400, 1),

@@ -129,15 +129,27 @@ def test_the_service_and_the_workers_find_the_scheduler(compose):
     address = f"tcp://scheduler:{port}"
     assert services["api"]["environment"]["TILT_DASK_SCHEDULER"] == address
     assert services["worker"]["command"][2] == address
-    assert f"{port}:{port}" in services["scheduler"]["ports"]
     assert set(services["worker"]["depends_on"]) == {"scheduler"}
 
 
-def test_published_ports_are_the_ones_the_service_listens_on(compose):
-    env = compose["services"]["api"]["environment"]
+def test_the_cluster_is_closed_and_only_the_api_port_is_published(compose):
+    services = compose["services"]
+    env = services["api"]["environment"]
     s = Settings.from_env(env)
     assert s.host == "0.0.0.0"
-    assert set(compose["services"]["api"]["ports"]) == {f"{s.port}:{s.port}", f"{s.viewer_port}:{s.viewer_port}"}
+    assert services["api"]["ports"] == [f"{s.port}:{s.port}"]
+    for name in ("scheduler", "worker"):
+        assert "ports" not in services[name] and services[name]["networks"] == ["cluster"], name
+    assert compose["networks"]["cluster"]["internal"] is True
+    assert set(services["api"]["networks"]) == {"cluster", "public"}
+
+
+def test_the_service_listening_beyond_loopback_asks_for_tokens(compose):
+    api = compose["services"]["api"]
+    secret = api["environment"]["TILT_API_TOKENS"]
+    assert secret == f"/run/secrets/{api['secrets'][0]}"
+    source = COMPOSE.parent / compose["secrets"][api["secrets"][0]]["file"]
+    assert source.parent == DOCKER and "docker/tokens.txt" in (REPO / ".gitignore").read_text().split()
 
 
 def test_every_build_names_an_existing_context_and_dockerfile(compose):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -462,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--workers", type=int,
                    help="local worker processes, or LocalCluster workers with --dask local (default: cores - 1, at least 1)")
     b.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS, or 'local' for a LocalCluster")
+    b.add_argument("--dask-security", metavar="DIR", default=os.environ.get("TILT_DASK_SECURITY") or None,
+                   help="speak TLS to the cluster with the certificates in DIR (ca.pem, node.pem, node.key;"
+                   " default $TILT_DASK_SECURITY)")
     b.add_argument("--max-mb", type=float, help="memory cap per run in MB (default: 3/4 of RAM shared by the workers)")
     b.add_argument("--grace", type=float, default=3.0, help="seconds past the timeout before a run is killed (default 3)")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

@@ -6,14 +6,16 @@ locally; claiming, progress, cancels and results go through the same
 dispatcher as local jobs. A job lost with the scheduler's connection is
 queued once more. ``TILT_DASK_SCHEDULER=local`` starts a LocalCluster of
 ``TILT_WORKERS`` worker processes inside the service, for trying this out
-on one machine.
+on one machine. ``TILT_DASK_SECURITY`` names a folder of TLS certificates
+(:func:`tiltcore.runs.cluster.tls_security`): the service then speaks TLS
+only, to its own LocalCluster too.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from tiltcore.runs.cluster import DaskPool, connect
+from tiltcore.runs.cluster import DaskPool, connect, tls_security
 
 from ..settings import Settings
 from ..store import Store
@@ -37,7 +39,8 @@ class DaskExecutor(Dispatcher):
 
     def make_pool(self) -> DaskPool:
         s = self.settings
-        self.client, self.cluster = connect(self.address, s.workers, timeout=CONNECT_TIMEOUT)
+        security = tls_security(s.dask_security) if s.dask_security else None
+        self.client, self.cluster = connect(self.address, s.workers, security=security, timeout=CONNECT_TIMEOUT)
         return DaskPool(self.client, max_mb=s.job_max_mb, grace=s.job_grace, preload=s.planner_modules,
                         per_thread=1, address=self.address)
 

@@ -208,14 +208,14 @@ class _NoBar:
 
 
 def finished_runs(runs: Sequence[Run], workers: int, dask: str | None, max_mb: float | None, grace: float,
-                  stop: StopFlag, stream: TextIO) -> Iterator[tuple[Run, RunOutcome]]:
-    """Do ``runs`` in local processes or on the Dask cluster at ``dask``; yield each as it ends."""
+                  stop: StopFlag, stream: TextIO, tls: str | None = None) -> Iterator[tuple[Run, RunOutcome]]:
+    """Do ``runs`` in local processes or on the Dask cluster at ``dask`` (TLS certificates in ``tls``); yield each as it ends."""
     client = cluster = None
     if dask:
-        from ..runs.cluster import ClusterError, DaskPool, connect
+        from ..runs.cluster import ClusterError, DaskPool, connect, tls_security
 
         try:
-            client, cluster = connect(dask, workers)
+            client, cluster = connect(dask, workers, security=tls_security(tls) if tls else None)
         except ClusterError as e:
             raise BenchError(f"--dask: {e}") from None
         pool: Any = DaskPool(client, max_mb=max_mb, grace=grace, per_thread=2, address=dask)
@@ -268,6 +268,7 @@ def sweep(
     quiet: bool = False,
     stream: TextIO | None = None,
     stop: StopFlag | None = None,
+    dask_security: str | None = None,
 ) -> SweepReport:
     """Run the sweep into ``out``, skipping the runs already there (see the module docstring)."""
     stream = stream or sys.stderr
@@ -304,7 +305,7 @@ def sweep(
         bar = progress_bar(len(runs), report.existing, stream, quiet)
         bar.set_postfix_str(tally.text(), refresh=False)
         try:
-            for run, outcome in finished_runs(todo, workers, dask, cap, grace, stop, stream):
+            for run, outcome in finished_runs(todo, workers, dask, cap, grace, stop, stream, dask_security):
                 if interrupted(outcome, stop()):
                     if outcome.exitcode == -signal.SIGINT:
                         stop.set(signal.SIGINT)
@@ -333,6 +334,7 @@ def main(args: argparse.Namespace) -> int:
         rep = sweep(
             args.instances, args.planner or [DEFAULT_PLANNER], args.timeout, args.out, workers=args.workers, dask=args.dask,
             max_mb=args.max_mb, grace=getattr(args, "grace", 3.0), quiet=getattr(args, "quiet", False), stop=stop,
+            dask_security=getattr(args, "dask_security", None),
         )
     except BenchError as e:
         print(f"tilt bench: {e}", file=sys.stderr)

@@ -23,6 +23,7 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Iterable
 
 from ..result import Status
@@ -34,21 +35,44 @@ from .worker import run_remote
 CLUSTER_LOOK = 2.0
 #: Seconds a cancelled run may take to come back before its future is dropped.
 CANCEL_GIVE_UP = 10.0
+#: The files of a TLS folder (README, "A closed cluster"): the authority, and one certificate and key for all.
+TLS_FILES = ("ca.pem", "node.pem", "node.key")
 
 
 class ClusterError(RuntimeError):
     """The Dask scheduler could not be reached."""
 
 
-def connect(address: str, workers: int = 1, *, timeout: float = 30.0) -> tuple[Any, Any]:
+def tls_security(folder: str | Path) -> Any:
+    """Dask security that speaks TLS only, with the certificates in ``folder``.
+
+    The folder holds ``ca.pem`` (the authority that signed the others),
+    ``node.pem`` and ``node.key`` (the certificate and key that scheduler,
+    workers and clients all present); the README shows how to make them.
+    """
+    from distributed.security import Security
+
+    d = Path(folder)
+    missing = [name for name in TLS_FILES if not (d / name).is_file()]
+    if missing:
+        raise ClusterError(f"{d}: no {', '.join(missing)} in this folder (needs {', '.join(TLS_FILES)})")
+    ca, cert, key = (str(d / name) for name in TLS_FILES)
+    return Security(tls_ca_file=ca, tls_client_cert=cert, tls_client_key=key, tls_scheduler_cert=cert,
+                    tls_scheduler_key=key, tls_worker_cert=cert, tls_worker_key=key, require_encryption=True)
+
+
+def connect(address: str, workers: int = 1, *, security: Any = None, timeout: float = 30.0) -> tuple[Any, Any]:
     """A client of the scheduler at ``address``, or of a new LocalCluster for ``local``.
 
     Parameters
     ----------
     address : str
-        ``tcp://host:port`` of a scheduler, or ``local``.
+        ``tcp://host:port`` or ``tls://host:port`` of a scheduler, or ``local``.
     workers : int
         Worker processes (one thread each) of a LocalCluster.
+    security : distributed.security.Security, optional
+        From :func:`tls_security`; a LocalCluster then speaks TLS too. Without
+        it, Dask's own configuration decides (and may itself ask for TLS).
     timeout : float
         Seconds to wait for the scheduler.
 
@@ -64,14 +88,15 @@ def connect(address: str, workers: int = 1, *, timeout: float = 30.0) -> tuple[A
         # Ctrl-C reaches only the owner, which stops the runs in order.
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
         try:
+            tls = {"security": security, "protocol": "tls://"} if security is not None else {}
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=":0", memory_limit=0, silence_logs=logging.ERROR)
+                                   dashboard_address=":0", memory_limit=0, silence_logs=logging.ERROR, **tls)
         finally:
             if old is not None:
                 signal.signal(signal.SIGINT, old)
-        return Client(cluster, set_as_default=False), cluster
+        return Client(cluster, security=security, set_as_default=False), cluster
     try:
-        return Client(address, timeout=timeout, set_as_default=False), None
+        return Client(address, timeout=timeout, security=security, set_as_default=False), None
     except (OSError, TimeoutError) as e:
         raise ClusterError(f"cannot reach the Dask scheduler at {address} ({e})") from None
 
