@@ -29,11 +29,13 @@ from typing import Any, AsyncIterator, Callable, Generator, Iterator, Mapping, S
 
 import httpx
 
+from tiltcore.result import JOB_ENDS
+
 __all__ = ["Client", "AsyncClient", "ServiceError", "Board", "Job", "Solution", "Frame", "Frames", "Page",
            "FINAL"]
 
 #: Job states that never change again.
-FINAL = frozenset({"solved", "infeasible", "timeout", "cancelled", "failed"})
+FINAL = frozenset(str(s) for s in JOB_ENDS)
 
 
 class ServiceError(Exception):

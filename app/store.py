@@ -23,7 +23,6 @@ from tiltcore.result import JOB_ENDS, JOB_STATES
 
 #: Terminal job states; a job in one of them never changes again.
 FINAL = JOB_ENDS
-STATUSES = JOB_STATES
 #: Times a job may start; one interrupted more often is failed ``interrupted``.
 MAX_ATTEMPTS = 2
 
@@ -347,7 +346,7 @@ class Store:
     def counts(self) -> dict[str, int]:
         """Jobs per status."""
         rows = self.conn().execute("SELECT status, COUNT(*) FROM jobs GROUP BY status").fetchall()
-        out = {s: 0 for s in STATUSES}
+        out = {str(s): 0 for s in JOB_STATES}
         out.update({r[0]: int(r[1]) for r in rows})
         return out
 

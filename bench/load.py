@@ -34,9 +34,11 @@ from pathlib import Path
 
 import httpx
 
+from tiltcore.result import JOB_ENDS
+
 REPO = Path(__file__).resolve().parents[1]
 LONG = REPO / "bench" / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
-FINAL = {"solved", "infeasible", "timeout", "cancelled", "failed"}
+FINAL = {str(s) for s in JOB_ENDS}
 POLL = 0.1
 
 

@@ -12,12 +12,14 @@ from typing import Any
 from tiltcore import formats
 from tiltcore.model import Instance
 
+from tiltcore.result import RUN_ENDS
+
 from ..client import FINAL, Client, ServiceError
 
 __all__ = ["ServiceClient", "ServiceError", "TERMINAL", "base_url", "job_board_id"]
 
 #: Job (and planner) states that never change again.
-TERMINAL = {*FINAL, "budget"}
+TERMINAL = FINAL | {str(s) for s in RUN_ENDS}
 
 
 def base_url(api_url: str) -> str:
