@@ -248,4 +248,5 @@ class Health(BaseModel):
     executor: dict[str, Any]
     jobs: dict[str, int]
     limits: dict[str, Any]
+    auth: Literal["tokens", "none"] = Field("none", description="`tokens`: every other /api route needs a token")
     viewer_url: str | None

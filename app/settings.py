@@ -62,8 +62,8 @@ class Settings:
     api_tokens: Path | None = None
     allow_open: bool = False
     max_active_jobs: int = 100
-    create_rate: float = 20.0
-    create_burst: int = 100
+    create_rate: float = 50.0
+    create_burst: int = 200
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: Any) -> "Settings":
@@ -93,8 +93,8 @@ class Settings:
             "api_tokens": Path(t) if (t := _get(env, "TILT_API_TOKENS", str, "").strip()) else None,
             "allow_open": _get(env, "TILT_ALLOW_OPEN", _flag, False),
             "max_active_jobs": _get(env, "TILT_MAX_ACTIVE_JOBS", int, 100, 0),
-            "create_rate": _get(env, "TILT_CREATE_RATE", float, 20.0, 0.0),
-            "create_burst": _get(env, "TILT_CREATE_BURST", int, 100, 1),
+            "create_rate": _get(env, "TILT_CREATE_RATE", float, 50.0, 0.0),
+            "create_burst": _get(env, "TILT_CREATE_BURST", int, 200, 1),
         }
         share = 0.75 * total_ram_mb() / values["workers"]
         values["job_max_mb"] = _get(env, "TILT_JOB_MAX_MB", float, max(256.0, min(share, 16384.0)), 16.0)

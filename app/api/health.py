@@ -36,7 +36,9 @@ async def health(ctx: Ctx) -> JSONResponse:
             "max_side": s.max_side, "max_tiles": s.max_tiles, "max_body_bytes": s.max_body_bytes,
             "max_queue": s.max_queue, "max_timeout_s": s.max_timeout, "default_timeout_s": s.default_timeout,
             "max_moves": s.max_moves, "job_max_mb": s.job_max_mb,
+            "max_active_jobs": s.max_active_jobs, "create_rate": s.create_rate, "create_burst": s.create_burst,
         },
+        "auth": "tokens" if s.api_tokens is not None else "none",
         "viewer_url": ctx.links.url,
     }
     return JSONResponse(body, status_code=200 if ok else 503)

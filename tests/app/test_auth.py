@@ -13,8 +13,9 @@ from pathlib import Path
 import httpx
 import pytest
 from fastapi.testclient import TestClient
+from hypothesis import given, settings as hsettings, strategies as st
 
-from app.auth import RedactTokens, TokenFileError, load_tokens, parse_tokens
+from app.auth import RedactTokens, TokenFileError, Tokens, load_tokens, parse_tokens
 from app.main import create_app, open_door, serve
 from app.settings import Settings
 from app.store import MIGRATIONS, Store
@@ -350,3 +351,21 @@ def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: P
     finally:
         server.should_exit = True
         thread.join(30)
+
+
+@given(st.text(min_size=0, max_size=40))
+@hsettings(max_examples=300, deadline=None)
+def test_only_the_exact_secret_matches(guess: str) -> None:
+    tokens = Tokens(parse_tokens(TOKENS))
+    found = tokens.match(guess)
+    expected = {READ: "alice", WRITE: "bob", ADMIN: "carol"}.get(guess)
+    assert (found.name if found else None) == expected
+    for secret, name in ((READ, "alice"), (WRITE, "bob"), (ADMIN, "carol")):
+        assert tokens.match(secret).name == name  # type: ignore[union-attr]
+        assert tokens.match(secret + guess[:1] if guess else secret[:-1]) is None
+
+
+def test_health_says_whether_tokens_are_needed(guarded: TestClient, client: TestClient) -> None:
+    assert guarded.get("/api/health").json()["auth"] == "tokens"
+    assert client.get("/api/health").json()["auth"] == "none"
+    assert client.get("/api/health").json()["limits"]["max_active_jobs"] == 100
