@@ -14,7 +14,7 @@ from tiltcore.model import Instance
 
 from tiltcore.result import RUN_ENDS
 
-from ..client import FINAL, Client, ServiceError
+from ..client import FINAL, Client, ServiceError, error_of
 
 __all__ = ["ServiceClient", "ServiceError", "TERMINAL", "base_url", "job_board_id"]
 
@@ -79,9 +79,53 @@ class ServiceClient:
             page = self.client.boards(offset=page.total - most, limit=most)
         return [b.raw for b in page.items]
 
-    def create_board(self, instance: Instance) -> str:
-        """Store an instance as a new board; its id."""
-        return str(self.client.create_board(instance).id)
+    def create_board(self, instance: Instance, origin: str | None = None) -> str:
+        """Store an instance as a new board; its id.
+
+        ``origin`` is the board it was edited from: the service then records
+        it as made in the editor, with that origin.
+        """
+        if origin is None:
+            return str(self.client.create_board(instance).id)
+        return str(self._post("/api/boards", formats.to_native(instance), params={"origin": _id(origin)}, ok=201)["id"])
+
+    def generate_board(self, params: dict) -> str:
+        """A new board drawn by the service's generator from ``params``; its id."""
+        return str(self.client.create_board(generate=params).id)
+
+    def image(self, board_id: str, fmt: str, moves: str | None = None) -> bytes:
+        """The board drawn by the service as ``png`` or ``svg`` (after ``moves`` if given)."""
+        params = {"format": fmt, **({"moves": moves} if moves else {})}
+        return self._get(f"/api/boards/{_id(board_id)}/image", params)
+
+    def animation(self, job_id: str, fmt: str, fps: float = 4.0) -> bytes:
+        """A solved job's plan drawn by the service as ``gif`` or ``mp4``."""
+        return self._get(f"/api/jobs/{_id(job_id)}/animation", {"format": fmt, "fps": fps})
+
+    def solved_jobs(self, board_id: str, most: int = 200) -> list[dict]:
+        """The solved jobs of a board, newest first."""
+        page = self.client.jobs(board_id=_id(board_id), status="solved", limit=most)
+        if page.total > most:
+            page = self.client.jobs(board_id=_id(board_id), status="solved", offset=page.total - most, limit=most)
+        return [j.raw for j in reversed(page.items)]
+
+    def _get(self, path: str, params: dict) -> bytes:
+        try:
+            r = self.client.http.get(path, params=params, timeout=120.0)
+        except Exception as e:  # httpx errors: the service is unreachable or too slow
+            raise ServiceError(0, "connection", f"{type(e).__name__}: {e}") from None
+        if r.status_code != 200:
+            raise error_of(r, f"GET {path}")
+        return r.content
+
+    def _post(self, path: str, body: dict, params: dict | None = None, ok: int = 200) -> dict:
+        try:
+            r = self.client.http.post(path, json=body, params=params)
+        except Exception as e:
+            raise ServiceError(0, "connection", f"{type(e).__name__}: {e}") from None
+        if r.status_code != ok:
+            raise error_of(r, f"POST {path}")
+        return r.json()
 
     # -- jobs ----------------------------------------------------------------------
     def job(self, job_id: str) -> dict:

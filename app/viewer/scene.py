@@ -208,10 +208,11 @@ def bonds_of(instance: Instance, frame: Frame) -> set[Bond]:
 class BoardScene:
     """Draws one instance into one client's scene and moves its tiles."""
 
-    def __init__(self, client: viser.ClientHandle, instance: Instance, prefix: str = "/board"):
+    def __init__(self, client: viser.ClientHandle, instance: Instance, prefix: str = "/board", offset: float = 0.0):
         self.client = client
         self.instance = instance
         self.prefix = prefix
+        self.offset = float(offset)  # world x of the board's west edge (boards side by side when comparing)
         self.color_by = "glue type"
         tiles = instance.tiles
         self.n = len(tiles)
@@ -243,11 +244,12 @@ class BoardScene:
         w, h = inst.board.width, inst.board.height
         img = np.flipud(floor_image(inst)).copy()  # the texture's first row is drawn at -y
         self._handles.append(
-            scene.add_image(f"{p}/floor", img, float(w), float(h), position=(w / 2, -h / 2, 0.0),
+            scene.add_image(f"{p}/floor", img, float(w), float(h), position=(self.offset + w / 2, -h / 2, 0.0),
                             format="png", cast_shadow=False, receive_shadow=False)
         )
         outline = target_outline(inst)
         outline[:, :, 2] = self.layer
+        outline[:, :, 0] += self.offset
         self._handles.append(
             scene.add_line_segments(f"{p}/target", outline, TARGET_LINE, thickness=0.09)
         )
@@ -338,7 +340,7 @@ class BoardScene:
             return
         z = self.layer
         world = np.empty((self.n, 3), np.float32)
-        world[:, 0] = xy[:, 0] + 0.5
+        world[:, 0] = xy[:, 0] + 0.5 + self.offset
         world[:, 1] = -(xy[:, 1] + 0.5)
         world[:, 2] = 0.0
         with self.client.atomic():
@@ -375,28 +377,13 @@ class BoardScene:
             self.tiles.batched_colors = self._tile_colors(frame)
 
     # -- camera and legend ---------------------------------------------------------------
-    def fit_camera(self, panel_px: int = 340) -> None:
-        """Look straight down at the whole board, leaving room for the control panel."""
-        cam = self.client.camera
-        w, h = self.instance.board.width, self.instance.board.height
-        fov = 0.2  # narrow, so the view is nearly orthographic
-        px_w = max(int(getattr(cam, "image_width", 0) or 1200), 400)
-        px_h = max(int(getattr(cam, "image_height", 0) or 800), 300)
-        usable = max(px_w - panel_px, px_w * 0.5)
-        t = np.tan(fov / 2)
-        # Distance so the board fits the height and the usable width, with a margin.
-        d_h = (h / 2) / t
-        d_w = (w / 2) / (t * usable / px_h)
-        d = 1.08 * max(d_h, d_w)
-        world_per_px = 2 * d * t / px_h
-        cx = w / 2 + (px_w - usable) / 2 * world_per_px
-        cy = -h / 2
-        cam.fov = fov
-        cam.far = 4 * d
-        cam.near = d / 30
-        cam.up_direction = (0.0, 1.0, 0.0)
-        cam.position = (cx, cy, d)
-        cam.look_at = (cx, cy, 0.0)  # last: setting the position drags look_at along
+    def fit_camera(self, panel_px: int = 340, width: float | None = None) -> None:
+        """Look straight down at the whole board, leaving room for the control panel.
+
+        ``width`` widens the view eastwards from x = 0 (two boards side by side).
+        """
+        fit_camera(self.client, self.instance.board.width if width is None else width,
+                   self.instance.board.height, panel_px)
 
     def legend_html(self) -> str:
         """A small key to the drawing: glues, tile colours, seed, target, bonds, walls."""
@@ -430,3 +417,26 @@ class BoardScene:
             extras.append(f"<span style='color:{hex_color(HALO)}'>◯</span> marks each tile on large boards")
         rows.append(" &nbsp; ".join(extras))
         return "<div style='font-size:0.8em;line-height:1.6'>" + "<br>".join(rows) + "</div>"
+
+
+def fit_camera(client: viser.ClientHandle, w: float, h: float, panel_px: int = 340) -> None:
+    """Point the client's camera straight down at the area x in [0, w], y in [-h, 0], beside the panel."""
+    cam = client.camera
+    fov = 0.2  # narrow, so the view is nearly orthographic
+    px_w = max(int(getattr(cam, "image_width", 0) or 1200), 400)
+    px_h = max(int(getattr(cam, "image_height", 0) or 800), 300)
+    usable = max(px_w - panel_px, px_w * 0.5)
+    t = np.tan(fov / 2)
+    # Distance so the board fits the height and the usable width, with a margin.
+    d_h = (h / 2) / t
+    d_w = (w / 2) / (t * usable / px_h)
+    d = 1.08 * max(d_h, d_w)
+    world_per_px = 2 * d * t / px_h
+    cx = w / 2 + (px_w - usable) / 2 * world_per_px
+    cy = -h / 2
+    cam.fov = fov
+    cam.far = 4 * d
+    cam.near = d / 30
+    cam.up_direction = (0.0, 1.0, 0.0)
+    cam.position = (cx, cy, d)
+    cam.look_at = (cx, cy, 0.0)  # last: setting the position drags look_at along

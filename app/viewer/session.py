@@ -21,7 +21,7 @@ import numpy as np
 import viser
 
 from tiltcore.model import Instance
-from tiltcore.sim import Frame, MoveError, parse_moves, verify
+from tiltcore.sim import Frame, MoveError, verify
 
 from .api import TERMINAL, ServiceError, job_board_id
 from .scene import AMBIENT, BoardScene, bonds_of
@@ -135,7 +135,8 @@ class Session:
             self.tilt_group = gui.add_button_group("Tilt", ("N", "E", "S", "W"), hint="or the arrow keys")
             self.full_tilt_box = gui.add_checkbox("Full tilt", False, hint="repeat the step until nothing moves")
             self.history_group = gui.add_button_group("History", ("Undo", "Redo", "Reset"))
-            self.moves_text = gui.add_text("Steps so far", "", hint="copy them, or type steps to replay them")
+            self.moves_text = gui.add_text("Steps so far", "", hint="copy them, or type a script to replay it: "
+                                           "NNE, (NESW)x5 repeats, N* tilts fully")
             self.hand_status = gui.add_html("")
 
         with gui.add_folder("Solve from here", order=3, expand_by_default=False):
@@ -304,13 +305,13 @@ class Session:
             if text == self.hand.current.path:
                 return
             try:
-                moves = parse_moves(text)
-            except MoveError as e:
+                tr = self.hand.apply_path(text)
+            except MoveError as e:  # a script that cannot be read names where and why
                 self.hand_status.content = self._hand_status_html(note=str(e))
                 return
             self.playing = False
             self.active = "hand"
-            self._enqueue(self.hand.apply_path(moves), 0.0, interrupt=True)
+            self._enqueue(tr, 0.0, interrupt=True)
             self._refresh_hand()
 
     def _hand_status_html(self, note: str = "") -> str:

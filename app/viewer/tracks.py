@@ -11,9 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from tiltcore.model import Cell, Instance
+from tiltcore.moves import expand
 from tiltcore.sim import Frame, Simulator, parse_moves, replay
 
 XY = tuple[Cell, ...]
+
+#: Most moves a script typed into the viewer may expand to.
+MAX_SCRIPT_MOVES = 20_000
 
 
 @dataclass(frozen=True)
@@ -102,15 +106,30 @@ class HandTrack:
         self.index += 1
         return Transition((start, *self.current.steps), self.current.frame)
 
-    def apply_path(self, moves: str) -> Transition:
-        """Replace the history by ``moves`` stepped from the initial configuration."""
-        moves = parse_moves(moves)
+    def apply_path(self, script: str, limit: int = MAX_SCRIPT_MOVES) -> Transition:
+        """Replace the history by a move script played from the initial configuration.
+
+        The script may hold repeat counts and full tilts (:mod:`tiltcore.moves`):
+        ``(NESW)x5 S*`` is twenty steps and a full tilt south. Each move is one
+        history entry; the path records the steps taken, so it stays a plain
+        ``NESW`` string that replays anywhere.
+        """
+        items = expand(script, limit=limit)
         before = self.current.frame.xy
         self.sim.reset()
         self.rebase(self.sim.frame(True), "")
-        for m in moves:
-            self.sim.step(m)
-            self.entries.append(Entry(self.sim.frame(True), moves[: len(self.entries)], (self.sim.xy(),), m))
+        path = ""
+        for d, full in items:
+            steps: list[XY] = []
+            if full:
+                while self.sim.step(d):
+                    steps.append(self.sim.xy())
+                path += d * len(steps)
+            else:
+                self.sim.step(d)
+                steps.append(self.sim.xy())
+                path += d
+            self.entries.append(Entry(self.sim.frame(True), path, tuple(steps), f"tilt {d}" if full else d))
         self.index = len(self.entries) - 1
         return Transition((before, self.current.frame.xy), self.current.frame)
 
