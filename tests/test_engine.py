@@ -216,4 +216,7 @@ def test_moving_the_table_a_slice_at_a_time_loses_no_state(instances_dir, monkey
                 row = s.D.states[node]
                 _, found = store.table_find(table, s.D.states, row, kernels.zobrist_hash(row, s.P.kind, s.P.zobrist))
                 assert found == node
-    assert runs[0][0] == runs[1][0] and np.array_equal(runs[0][1], runs[1][1])
+    # Chunks are sized by time, so the two runs stop at different counts past the budget; up to the
+    # shorter one they store the same states in the same order.
+    n = min(runs[0][0], runs[1][0])
+    assert n >= 300_000 and np.array_equal(runs[0][1][:n], runs[1][1][:n])
