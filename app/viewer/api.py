@@ -79,15 +79,16 @@ class ServiceClient:
             page = self.client.boards(offset=page.total - most, limit=most)
         return [b.raw for b in page.items]
 
-    def create_board(self, instance: Instance, origin: str | None = None) -> str:
+    def create_board(self, instance: Instance, origin: str | None = None, editor: bool = False) -> str:
         """Store an instance as a new board; its id.
 
-        ``origin`` is the board it was edited from: the service then records
-        it as made in the editor, with that origin.
+        ``editor``: the service records the board as made in the editor, with
+        ``origin`` (the board it was edited from, if any).
         """
-        if origin is None:
+        if not editor:
             return str(self.client.create_board(instance).id)
-        return str(self._post("/api/boards", formats.to_native(instance), params={"origin": _id(origin)}, ok=201)["id"])
+        params: dict = {"source": "editor", **({"origin": _id(origin)} if origin is not None else {})}
+        return str(self._post("/api/boards", formats.to_native(instance), params=params, ok=201)["id"])
 
     def generate_board(self, params: dict) -> str:
         """A new board drawn by the service's generator from ``params``; its id."""

@@ -60,6 +60,7 @@ class Session:
         self.closed = False
         self.ready = threading.Event()
         self.page: tuple[str, str] | None = None
+        self.start: list | None = None  # a job's own start positions, when the board opened at them
         self.board_id: str | None = None
         self.instance: Instance | None = None
         self.scene: BoardScene | None = None
@@ -157,6 +158,10 @@ class Session:
             self.fit_button = gui.add_button("Fit board to view", icon=viser.Icon.FOCUS_CENTERED)
             self.legend = gui.add_html("")
 
+        from .workbench import Workbench
+
+        self.workbench = Workbench(self, front_page=chooser)
+
         self.open_folder = gui.add_folder("Open another board", order=0.5 if chooser else 5, expand_by_default=chooser)
         with self.open_folder:
             self.board_dropdown = gui.add_dropdown("Board", ("(refresh the list)",))
@@ -199,7 +204,9 @@ class Session:
         instance, record = self.api.board(board_id)
         if start:
             instance = instance.with_positions([tuple(c) for c in start])
+        self.workbench.board_closing()
         with self.cond:
+            self.start = list(start) if start else None
             self.job_id = None
             self.plan = None
             self.playing = False
@@ -598,6 +605,7 @@ class Session:
             self._board_ids[label] = str(bid)
             labels.append(label)
         self.board_dropdown.options = tuple(labels) or ("(no boards)",)
+        self.workbench.new_board.offer_examples(not labels)
 
     def _on_open_group(self, event: Any) -> None:
         if event.target.value == "Refresh":
@@ -626,6 +634,33 @@ class Session:
             self.open_job(job_id)
         except ServiceError as e:
             self._fail(str(e))
+
+    def open_board(self, board_id: str) -> None:
+        """Show another board in this tab (a new one, an example, a saved edit)."""
+        try:
+            self.load_board(str(board_id))
+        except ServiceError as e:
+            self._fail(str(e))
+            return
+        self._list_boards()
+
+    def leave_board_view(self) -> None:
+        """Take the board off the scene while a panel draws its own (comparing, editing)."""
+        with self.cond:
+            self.playing = False
+            self._refresh_play_button()
+            self._queue.clear()
+            self._abort = True
+            if self.scene is not None:
+                self.scene.remove()
+                self.scene = None
+
+    def shown_path(self) -> str:
+        """Steps from the board's initial configuration (or the job's start) to what the board shows."""
+        with self.lock:
+            if self.active == "plan" and self.plan is not None:
+                return self.plan.path
+            return self.hand.current.path if self.hand is not None else ""
 
     # -- state for callers ---------------------------------------------------------------
     def configuration(self) -> tuple:

@@ -1,0 +1,180 @@
+"""The workbench in a real headless Chromium: exports downloaded from the viewer,
+boards made from the "New board" panel, the example boards, two plans compared,
+and a board edited and saved as a new one."""
+
+from __future__ import annotations
+
+import io
+import math
+from typing import Any
+
+import pytest
+from PIL import Image
+
+from viewer_support import close_notices, domino_doc, wait_for
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.slow,
+    pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
+]
+
+
+def open_folder(page: Any, title: str) -> None:
+    """Expand a collapsed GUI folder by its title."""
+    page.get_by_text(title, exact=True).first.click()
+
+
+def button(page: Any, name: str) -> Any:
+    return page.get_by_role("button", name=name, exact=True).last
+
+
+def control(page: Any, label: str) -> Any:
+    """The input of the GUI row labelled ``label``."""
+    return page.get_by_text(label, exact=True).locator("xpath=ancestor::div[2]//input").first
+
+
+def pick(page: Any, label: str, option: str) -> None:
+    """Choose ``option`` in the dropdown labelled ``label``."""
+    control(page, label).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def floor_pixel(session: Any, x: int, y: int) -> tuple[int, int]:
+    """Where the centre of floor cell (x, y) appears on screen, for the top-down camera."""
+    cam = session.client.camera
+    px, py, pz = (float(c) for c in cam.position)
+    world_per_px = 2 * pz * math.tan(cam.fov / 2) / cam.image_height
+    col = cam.image_width / 2 + (x + 0.5 - px) / world_per_px
+    row = cam.image_height / 2 - (-(y + 0.5) - py) / world_per_px
+    return int(round(col)), int(round(row))
+
+
+def test_add_example_boards_on_an_empty_service(service, tabs):
+    for b in service.http.get("/boards", params={"limit": 500}).json()["items"]:  # other modules' boards
+        assert service.http.delete(f"/boards/{b['id']}").status_code == 204
+    page, s = tabs.open_ok(f"{service.url}/viewer")
+    add = button(page, "Add example boards")
+    wait_for(add.is_visible, 15, "the Add example boards button")
+    add.click()
+    wait_for(lambda: s.board_id is not None, 60, "an example board opened")
+    boards = service.http.get("/boards", params={"limit": 50}).json()["items"]
+    assert len(boards) == 6 and {b["source"] for b in boards} == {"upload"}
+    sizes = sorted(b["width"] for b in boards)
+    assert sizes[0] == 20 and sizes[-1] == 120  # small and large
+    assert s.board_id == str(boards[0]["id"])
+    wait_for(lambda: not add.is_visible(), 10, "the button to go once boards exist")
+
+
+def test_new_board_from_the_panel_appears_in_the_api(service, tabs):
+    page, s = tabs.open_ok(f"{service.url}/viewer")
+    before = {b["id"] for b in service.http.get("/boards", params={"limit": 500}).json()["items"]}
+    pick(page, "Board type", "maze")
+    control(page, "Size").fill("24")
+    control(page, "Random seed").fill("11")
+    control(page, "Random seed").press("Enter")
+    wait_for(lambda: s.workbench.new_board.parameters()["size"] == 24 and
+             s.workbench.new_board.parameters()["seed"] == 11, 10, "the parameters typed in")
+    button(page, "New board").click()
+    wait_for(lambda: s.board_id is not None and int(s.board_id) not in before, 60, "the new board opened")
+    boards = {b["id"]: b for b in service.http.get("/boards", params={"limit": 500}).json()["items"]}
+    made = boards[int(s.board_id)]
+    assert made["source"] == "generated" and made["width"] == 24
+    assert made["generator"]["board"] == "maze" and made["generator"]["seed"] == 11
+    assert s.instance.board.width == 24
+
+    pick(page, "Preset", "InstanceSet2")  # a member of the paper's second set fills the fields
+    params = wait_for(lambda: s.workbench.new_board.parameters()["size"] in (40, 80, 120) and
+                      s.workbench.new_board.parameters(), 10, "the preset's parameters")
+    assert params["target_size"] in (5, 10, 13, 15) and params["glues"] in (1, 3, 5)
+
+
+def test_export_gif_of_a_solved_job_has_a_frame_per_step_plus_one(service, tabs, tmp_path):
+    board = service.board(domino_doc())
+    job = service.solved_job(board["id"])
+    page, s = tabs.open_ok(job["viewer_url"])
+    plan = wait_for(lambda: s.plan, 30, "the job's plan")
+    close_notices(page)
+    open_folder(page, "Export")
+    with page.expect_download(timeout=60_000) as info:
+        button(page, "Export GIF").click()
+    path = tmp_path / info.value.suggested_filename
+    info.value.save_as(path)
+    assert path.name == f"job-{job['id']}.gif"
+    with Image.open(path) as gif:
+        assert gif.format == "GIF" and gif.n_frames == plan.last + 1 == len(plan.moves) + 1
+
+    page.get_by_role("button", name="End", exact=True).click()  # the board as shown: after the plan
+    wait_for(lambda: plan.index == plan.last, 10, "the plan's end")
+    with page.expect_download(timeout=60_000) as info:
+        button(page, "Export PNG").click()
+    data = info.value.path().read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    shown = service.http.get(f"/boards/{board['id']}/image", params={"format": "png", "moves": plan.moves})
+    assert Image.open(io.BytesIO(data)).tobytes() == Image.open(io.BytesIO(shown.content)).tobytes()
+
+
+def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
+    board = service.board(domino_doc())
+    a = service.solved_job(board["id"], "bfs")
+    b = service.solved_job(board["id"], "rrt")
+    page, s = tabs.open_ok(board["viewer_url"])
+    open_folder(page, "Compare plans")
+    button(page, "Refresh jobs").click()
+    cmp = s.workbench.compare
+    wait_for(lambda: len(cmp._jobs) == 2, 15, "the board's solved jobs listed")
+    button(page, "Compare plans").click()
+    wait_for(lambda: cmp.active and len(cmp.scenes) == 2, 30, "the two plans side by side")
+    ids = [str(j["id"]) for j in cmp.jobs]
+    assert sorted(ids) == sorted([str(a["id"]), str(b["id"])])
+    lengths = [t.last for t in cmp.tracks]
+    assert cmp.scenes[1].offset >= cmp.scenes[0].instance.board.width  # the second board stands east of the first
+    button(page, "Play both").click()
+    wait_for(lambda: cmp.index == max(lengths) and not cmp.playing, 60, "both plans played to the end")
+    assert all(t.index == t.last and t.frame.assembled for t in cmp.tracks)
+    counters = cmp.counters()
+    for k, job in enumerate(cmp.jobs):
+        assert job["planner"] in counters[k] and f"of {lengths[k]}" in counters[k] and "ended" in counters[k]
+    text = page.get_by_text("step", exact=False)
+    assert text.count() > 0
+    if lengths[0] != lengths[1]:
+        short = "AB"[lengths.index(min(lengths))]
+        wait_for(lambda: page.get_by_text(f"{short} ends").first.is_visible(), 10, "the shorter plan's end marked")
+    button(page, "Stop comparing").click()
+    wait_for(lambda: not cmp.active and s.scene is not None, 15, "the board back")
+
+
+def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
+    board = service.board(domino_doc("to edit"))
+    page, s = tabs.open_ok(board["viewer_url"])
+    open_folder(page, "Edit board")
+    button(page, "Edit board").click()
+    ed = s.workbench.editor
+    wait_for(lambda: ed.active, 10, "the editor")
+    close_notices(page)
+    page.wait_for_timeout(800)  # the camera settles on the draft
+    assert not ed.draft.is_wall(4, 2)
+    page.mouse.click(*floor_pixel(s, 4, 2))  # the Wall tool paints (4, 2)
+    wait_for(lambda: ed.draft.is_wall(4, 2), 15, "the wall painted")
+    pick(page, "Tool", "Tile")
+    wait_for(lambda: ed.tool.value == "Tile", 5, "the Tile tool")
+    control(page, "Glue N").fill("B")
+    control(page, "Glue N").press("Enter")
+    wait_for(lambda: ed.glues() == ("B", None, None, None), 5, "the glue typed")
+    page.mouse.click(*floor_pixel(s, 6, 3))
+    wait_for(lambda: ed.draft.tile_at(6, 3) is not None, 15, "the tile placed")
+    save = button(page, "Save as new board")
+    save.click()
+    new_id = wait_for(lambda: ed.saved, 30, "the new board saved")
+    wait_for(lambda: s.board_id == new_id, 15, "the new board opened")
+
+    old = service.http.get(f"/boards/{board['id']}").json()
+    new = service.http.get(f"/boards/{new_id}").json()
+    assert new["source"] == "editor" and new["origin"] == board["id"]
+    o, n = old["instance"], new["instance"]
+    changed = [(x, y) for y, (ro, rn) in enumerate(zip(o["board"]["rows"], n["board"]["rows"]))
+               for x, (a, b) in enumerate(zip(ro, rn)) if a != b]
+    assert changed == [(4, 2)] and n["board"]["rows"][2][4] == "#"
+    assert n["tiles"][: len(o["tiles"])] == o["tiles"]
+    assert n["tiles"][len(o["tiles"]):] == [{"x": 6, "y": 3, "glues": ["B", None, None, None]}]
+    assert n["target"] == o["target"] and n["glue_rules"] == o["glue_rules"]
