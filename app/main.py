@@ -229,8 +229,10 @@ def _state_limits(spec: dict, s: Settings) -> None:
 
     def cells(node: dict) -> None:
         node["maxItems"] = s.max_tiles
-        for item in node.get("items", {}).get("prefixItems", ()):
-            item["maximum"] = s.max_side - 1
+        cell = node.get("items", {})
+        for item in (*cell.get("prefixItems", ()), cell.get("items", {})):
+            if item:
+                item["maximum"] = s.max_side - 1
 
     prop("JobCreate", "timeout_s")["maximum"] = s.max_timeout
     cells(prop("JobCreate", "tiles"))

@@ -16,7 +16,10 @@ MAX_ID = 2**63 - 1
 #: Largest board side any setting allows; the service's own limit is in the OpenAPI document and /api/health.
 SIDE_CAP = 1000
 Coord = Annotated[int, Field(strict=True, ge=0, le=SIDE_CAP - 1)]
+#: ``[x, y]`` in a request (a tuple: a short or long one is refused naming the missing or extra part).
 Cell = tuple[Coord, Coord]
+#: ``[x, y]`` in an answer: a list of two, since not every OpenAPI tool reads a tuple's ``prefixItems``.
+CellOut = Annotated[list[int], Field(min_length=2, max_length=2)]
 
 
 class Strict(BaseModel):
@@ -75,8 +78,9 @@ class BoardSummary(BaseModel):
     tiles: int = Field(description="number of tiles")
     target_size: int
     has_seed: bool
-    source: Literal["upload", "generated"]
+    source: Literal["upload", "generated", "editor"] = Field(description="`editor`: made in the viewer's board editor")
     generator: dict | None = Field(None, description="generator parameters, for generated boards")
+    origin: int | None = Field(None, description="the board an edited board was made from (editor boards only)")
     created: float = Field(description="seconds since the epoch")
     viewer_url: str
     links: dict[str, str]
@@ -109,7 +113,7 @@ class Frame(BaseModel):
     """A configuration: tile positions in the board's tile order, bonded groups."""
 
     move: str | None = Field(description="the move that led here (null for the start)")
-    tiles: list[Cell]
+    tiles: list[CellOut]
     polyominoes: list[list[int]] = Field(description="bonded groups as lists of tile indices")
     moved: bool = Field(description="whether the move moved anything")
     assembled: bool
@@ -164,7 +168,7 @@ class Job(BaseModel):
     planner: str
     timeout_s: float
     options: dict[str, Any]
-    tiles: list[Cell] | None = Field(description="the start configuration, if the job was given one")
+    tiles: list[CellOut] | None = Field(description="the start configuration, if the job was given one")
     max_nodes: int | None
     status: JobStatus
     reason: str | None
@@ -197,7 +201,7 @@ class Solution(BaseModel):
     moves: str
     length: int
     verified: bool = Field(description="replayed step by step, the moves assemble the target")
-    tiles: list[Cell] | None = Field(description="the start configuration, if the job was given one")
+    tiles: list[CellOut] | None = Field(description="the start configuration, if the job was given one")
 
 
 class JobFrames(BaseModel):

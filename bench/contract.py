@@ -73,7 +73,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=int, default=120, help="time budget of the run (default 120)")
     ap.add_argument("--url", help="a running service instead of a fresh one")
     ap.add_argument("--token", help="an admin token of --url")
-    ap.add_argument("--workers", default="2", help="schemathesis workers (default 2)")
+    ap.add_argument("--workers", default="1", help="schemathesis workers (default 1: its generator is not thread-safe on every Python)")
     ap.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "contract.md")
     args = ap.parse_args()
 
