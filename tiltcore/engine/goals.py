@@ -31,13 +31,17 @@ GD, STEP, CONFIG, EXACT = 0, 1, 2, 3
 MMP, MMPT, DFP, SLIDE = 0, 1, 2, 3
 #: Heuristic values above this are compressed so heap keys keep their order.
 H_SOFT_CAP = 30000
+#: Heap keys hold h in 15 bits; step values from KEY_KNEE up are squeezed
+#: into [KEY_KNEE, 2 * KEY_KNEE) by :func:`key_h`.
+KEY_KNEE = 16384
 INF = np.int64(1 << 40)
 
 Goal = namedtuple(
     "Goal",
     "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
     "d_area thresh weight dfp pair need2_lo need2_hi dest2_off dfp2 dmaps dkeys scale "
-    "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap",
+    "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap "
+    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need",
 )
 
 #: The same fields as a distinct type: searches for "X assembled" on h_GD get
@@ -73,6 +77,8 @@ def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> 
         next_kinds=i64, sub_reach=i32, next_reach=i32, d_area=i32, thresh=0, weight=0, dfp=i32, pair=False,
         need2_lo=0, need2_hi=0, dest2_off=0, dfp2=i32, dmaps=i16, dkeys=np.full(1, -1, np.int64), scale=1,
         cfg_state=np.zeros(1, dtype), cfg_dist=i16, cfg_kmin=i16, cfg_occ=i32, cfg_label=i32, fcap=fcap,
+        n_alt=0, alt_dest=i64, alt_rel=np.zeros((1, 1), np.int64), alt_kinds=np.zeros((1, 1), np.int64),
+        alt_reach=np.zeros((1, 1), np.int32), alt_need=np.zeros((1, 2), np.int64),
     )
 
 
@@ -164,6 +170,21 @@ def distance_with_walls(dist, blocked, offs):
                 best = dist[m]
         out[c] = best + 1 if best >= 0 else -1
     return out
+
+
+@njit(cache=True, inline="always")
+def key_h(v):
+    """``v`` squeezed monotonically below 2**15, the most a heap key holds.
+
+    Scaled step values (h_MMPT away from the target area is |A| times a
+    distance) pass 2**15 easily; clamped, they would all look alike and
+    the search would wander blind far from the area. Values under
+    KEY_KNEE are kept; larger ones keep their order (ties aside).
+    """
+    if v < KEY_KNEE:
+        return v
+    u = np.int64(v - KEY_KNEE)
+    return np.int64(KEY_KNEE + (KEY_KNEE - 1) * u // (u + KEY_KNEE))
 
 
 @njit(cache=True, inline="always")
@@ -285,12 +306,74 @@ def evaluate_step(pos, labels, count, P, G, W):
     return step_value(
         pos, labels, count, G, P.kind, P.has_seed, P.blocked, P.offs, W.psize, W.pstart, W.pcells, W.queue,
         G.next_rel, G.next_kinds, G.sub_reach, G.next_reach, G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys,
+        G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need,
     )
+
+
+@njit(cache=True)
+def matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, n_alt, seeded):
+    """Index of the alternative whose grown shape the polyomino at ``pcells[lo:lo+size]`` is, or -1.
+
+    Without a seed the grown polyomino must also still slide into X.
+    """
+    anchor = pcells[lo]
+    for k in range(n_alt):
+        if is_prefix_shape(pos, kind, pcells, lo, size, alt_rel[k], alt_kinds[k]):
+            if seeded or alt_reach[k, anchor] >= 0:
+                return k
+    return -1
+
+
+@njit(cache=True, inline="always")
+def alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
+              dkeys, pw, alt_dest, alt_need, best):
+    """The smallest step heuristic over every alternative destination (see :func:`step_value`).
+
+    ``s`` is the subassembly's label (``anchor`` its first cell), or -1 in
+    the first step, where each tile of the first kind is a possible S.
+    Destinations whose row-free bound cannot beat ``best`` are skipped.
+    """
+    for k in range(G.n_alt):
+        lo = alt_need[k, 0]
+        hi = alt_need[k, 1]
+        if s >= 0:
+            x = anchor + alt_dest[k]
+            lb = INF
+            for i in range(lo, hi):
+                if labels[i] != s:
+                    v = tile_bound(pos[i], x, hmode, dfp, d_area, thresh, weight, pw)
+                    if v < lb:
+                        lb = v
+            if lb >= best:
+                continue
+            row = -1
+            if needs_row(hmode, d_area, thresh, x):
+                row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+            for i in range(lo, hi):
+                if labels[i] != s:
+                    v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                    if v < best:
+                        best = v
+        else:
+            for f in range(G.first_lo, G.first_hi):
+                x = pos[f] + alt_dest[k]
+                if _partner_bound(pos, f, x, lo, hi, hmode, dfp, d_area, thresh, weight, pw) >= best:
+                    continue
+                row = -1
+                if needs_row(hmode, d_area, thresh, x):
+                    row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+                for j in range(lo, hi):
+                    if j != f:
+                        v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                        if v < best:
+                            best = v
+    return best
 
 
 @njit(cache=True, inline="always")
 def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
-               next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys):
+               next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
+               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need):
     """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
 
     The subassembly S (``G.m`` tiles; with a seed, the seed's polyomino) must
@@ -300,6 +383,11 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
     Without a seed, S and the grown polyomino must still be able to slide
     into their place in X. Only scalars are read from the goal ``G``; its
     arrays come as arguments, so no reference counts change per node.
+
+    With ``G.n_alt`` > 0 (no seed), S may grow at any of several cells
+    (``alt_*``: the offset of each from S's anchor, the grown shape, its
+    kinds, its reach map and the needed kind's tiles), whichever a tile
+    reaches first; h is the smallest over all of them.
     """
     group_cells(pos, labels, count, psize, pstart, pcells)
     m = G.m
@@ -325,6 +413,10 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
         lo = pstart[s]
         anchor = pcells[lo]
         grown = m + 2 if G.pair else m + 1
+        if size == grown and hmode != SLIDE and G.n_alt > 0:
+            if matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, G.n_alt, seeded) < 0:
+                return PRUNED, 0, False
+            return 0, 0, True
         if size == grown and hmode != SLIDE:
             if not is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
                 return PRUNED, 0, False
@@ -345,7 +437,7 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
                             best = v
             if best >= INF:
                 return PRUNED, 0, False
-            return best * G.scale, 0, False
+            return key_h(best * G.scale), 0, False
         if hmode == SLIDE:
             left = next_reach[anchor]
             if left < 0:
@@ -353,6 +445,12 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             return left, 0, left == 0
         if not seeded and m > 1 and sub_reach[anchor] < 0:
             return PRUNED, 0, False
+        if G.n_alt > 0:
+            best = alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+                             weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
+            if best >= INF:
+                return PRUNED, 0, False
+            return key_h(best * G.scale), 0, False
         x = anchor + G.dest_off
         row = -1
         if needs_row(hmode, d_area, thresh, x):
@@ -365,6 +463,12 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
     else:
         if m > 1:
             return PRUNED, 0, False
+        if G.n_alt > 0:
+            best = alt_value(pos, labels, -1, 0, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+                             weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
+            if best >= INF:
+                return PRUNED, 0, False
+            return key_h(best * G.scale), 0, False
         # The first step: any two free tiles of the two kinds may pair up.
         # A distance row per first tile is a board-wide search on a cache
         # miss, so a first tile is only looked at closely when a lower
@@ -400,7 +504,7 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
                             best = v
     if best >= INF:
         return PRUNED, 0, False
-    return best * G.scale, 0, False
+    return key_h(best * G.scale), 0, False
 
 
 @njit(cache=True)

@@ -147,6 +147,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     next_rel, next_kinds, sub_reach, next_reach = G.next_rel, G.next_kinds, G.sub_reach, G.next_reach
     d_area, dfp, dfp2, dmaps, dkeys = G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys
     cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label = G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label
+    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need = G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need
     goal_mode = G.mode
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
@@ -229,6 +230,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 hv, aux, term = step_value(
                     child, labels2, ccount, G, kind, has_seed, blocked, offs, psize, pstart, pcells, queue,
                     next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
+                    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need,
                 )
             elif not goal and cfg_goal and hv != PRUNED and not term:
                 hv, aux, term = config_value(

@@ -32,6 +32,8 @@ from ..model import Cell, Instance
 from .base import Limits, PlannerError, Result, register
 from .shorten import maybe_shorten
 
+#: Most cells one step without a seed may grow S at (the likeliest first).
+MULTI_MOST = 8
 #: MMPT's threshold distance to the target area (paper, Sec. IV-C).
 THRESHOLD = 4
 #: Memory the pairwise-distance rows of MMP/MMPT may take.
@@ -99,6 +101,8 @@ class Builder:
         self.scratch = a.scratch()
         self.memo: dict = {}
         self.stats = Stats()
+        #: Without a seed, let one step grow S at any of several cells.
+        self.multi = True
 
     # -- per-instance tables -----------------------------------------------------------------
     def _area(self) -> None:
@@ -265,6 +269,12 @@ class Builder:
                 if h != PRUNED:
                     options.append((len(group), h, group, new, goal))
             options.sort(key=lambda o: o[:3])
+            if not self.seed and self.multi and len(options) > 1:
+                done = grow_any(mask, placed, state, moves, options)
+                if done is not None:
+                    return done
+                dead.add(dead_key)
+                return None
             for _, _, group, new, goal in options:
                 key = (frozenset((c, kinds[c]) for c in placed), new, tuple(kinds[c] for c in new))
                 phase = f"tile {len(placed) + len(new)}/{n}"
@@ -284,12 +294,76 @@ class Builder:
             dead.add(dead_key)
             return None
 
+        def grow_any(mask: int, placed: list[int], state: np.ndarray, moves: str, options: list) -> str | None:
+            """One step that may add any of the options' cells (no seed): S grows
+            wherever a fitting tile reaches it first; if the order fails on from
+            there, the same step again without that cell."""
+            left = [o for o in options if len(o[2]) == 1][:MULTI_MOST]
+            while left:
+                goal = self.multi_goal(placed, [o[3] for o in left], [o[4] for o in left])
+                key = (frozenset((c, kinds[c]) for c in placed), frozenset(o[3] for o in left),
+                       tuple(kinds[o[3][0]] for o in left))
+                phase = f"tile {len(placed) + 1}/{n}"
+                status, more, after = self.step(state, goal, key, limits, phase)
+                if status != "solved":
+                    return None
+                k = self._grown_at(after, len(placed) + 1, goal)
+                if k < 0:  # cannot happen: the step ends only on one of them
+                    return None
+                _, _, group, new, _ = left.pop(k)
+                done = extend(mask | orders.bits(group), placed + list(new), after, moves + more)
+                if done is not None:
+                    return done
+            return None
+
         start = a.initial_state()
         for s in self._ranked_starts(orders, cells, kinds, start):
             done = extend(1 << s, [cells[s]], start, "")
             if done is not None:
                 return done
         return None
+
+    def multi_goal(self, placed: list[int], news: list[tuple[int, ...]], goals: list[Gl.Goal]) -> Gl.Goal:
+        """A step goal (no seed) reached when S grows at any of the cells ``news``.
+
+        ``goals`` are the single-cell goals of the same cells (goal()), whose
+        shapes, kinds and reach maps become the alternatives.
+        """
+        anchor = min(placed)
+        k = len(news)
+        width = len(placed) + 1
+        alt_rel = np.zeros((k, width), np.int64)
+        alt_kinds = np.zeros((k, width), np.int64)
+        alt_reach = np.zeros((k, self.a.cells), np.int32)
+        alt_need = np.zeros((k, 2), np.int64)
+        alt_dest = np.zeros(k, np.int64)
+        for j, (new, g) in enumerate(zip(news, goals)):
+            alt_rel[j] = g.next_rel
+            alt_kinds[j] = g.next_kinds
+            alt_reach[j] = g.next_reach
+            alt_need[j] = (g.need_lo, g.need_hi)
+            alt_dest[j] = new[0] - anchor
+        return goals[0]._replace(n_alt=k, alt_dest=alt_dest, alt_rel=alt_rel, alt_kinds=alt_kinds,
+                                 alt_reach=alt_reach, alt_need=alt_need)
+
+    def _grown_at(self, state: np.ndarray, size: int, goal: Gl.Goal) -> int:
+        """Which alternative of a multi-cell goal the polyomino of ``size`` tiles in ``state`` is (-1: none)."""
+        a, sc = self.a, self.scratch
+        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
+        labels = sc.labels[: a.n]
+        values, counts = np.unique(labels, return_counts=True)
+        big = values[counts == size]
+        if len(big) != 1:
+            return -1
+        members = np.nonzero(labels == big[0])[0]
+        order = np.argsort(state[members], kind="stable")
+        cells = state[members][order].astype(np.int64)
+        rel = cells - cells[0]
+        kinds = a.kind[members][order].astype(np.int64)
+        for j in range(goal.n_alt):
+            if np.array_equal(rel, goal.alt_rel[j]) and np.array_equal(kinds, goal.alt_kinds[j]):
+                return j
+        return -1
 
     def _stranded(self, state: np.ndarray, left: list[int], kinds: dict[int, int]) -> bool:
         """True if some cell still to build has no free tile of its kind that can get there.
@@ -453,6 +527,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         step_nodes=int(options.get("step_nodes", STEP_NODES)), max_mb=limits.max_mb,
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
+    builder.multi = bool(options.get("step_multi", True))
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)
     return result

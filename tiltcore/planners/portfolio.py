@@ -39,8 +39,10 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if seeds > 1:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not; ggd stays last as the complete search
-    return [("mmpt", 0.9), ("ggd", 1.0)]
+    # in 10 s that mmpt did not; mmp solves some large boards where mmpt's
+    # pull towards the target area crowds the tiles (p2's cave_10_120_3_3
+    # and cave_13_120_5_5); ggd stays last as the complete search
+    return [("mmpt", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
