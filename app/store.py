@@ -80,6 +80,10 @@ MIGRATIONS: list[str] = [
     ALTER TABLE jobs ADD COLUMN owner TEXT;
     CREATE INDEX jobs_owner ON jobs(owner, status);
     """,
+    # 3: boards made in the viewer's editor name the board they were edited from
+    """
+    ALTER TABLE boards ADD COLUMN origin INTEGER;
+    """,
 ]
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -194,20 +198,21 @@ class Store:
             return False
 
     # -- boards --------------------------------------------------------------------
-    def add_board(self, instance: Instance, source: str, generator: dict | None = None) -> dict:
-        """Store a board; return its row as a dict."""
+    def add_board(self, instance: Instance, source: str, generator: dict | None = None,
+                  origin: int | None = None) -> dict:
+        """Store a board; return its row as a dict. ``origin``: the board an edited one came from."""
         doc = formats.to_native(instance)
         cur = self._write(
-            "INSERT INTO boards (created, name, width, height, tiles, target_size, has_seed, source, generator, instance)"
-            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            "INSERT INTO boards (created, name, width, height, tiles, target_size, has_seed, source, generator, instance,"
+            " origin) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             (time.time(), instance.name, instance.board.width, instance.board.height, len(instance.tiles),
-             len(instance.target), int(instance.has_seed), source, _dumps(generator), _dumps(doc)),
+             len(instance.target), int(instance.has_seed), source, _dumps(generator), _dumps(doc), origin),
         )
         board_id = int(cur.lastrowid)
         self._remember(board_id, instance)
         return self.get_board(board_id)  # type: ignore[return-value]
 
-    _BOARD_COLS = "id, created, name, width, height, tiles, target_size, has_seed, source, generator"
+    _BOARD_COLS = "id, created, name, width, height, tiles, target_size, has_seed, source, generator, origin"
 
     def get_board(self, board_id: int) -> dict | None:
         row = self.conn().execute(f"SELECT {self._BOARD_COLS} FROM boards WHERE id = ?", (board_id,)).fetchone()

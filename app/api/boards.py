@@ -72,6 +72,7 @@ def board_out(row: dict, ctx: Context) -> dict:
     bid = row["id"]
     return {
         **{k: row[k] for k in ("id", "name", "width", "height", "tiles", "target_size", "has_seed", "source", "generator", "created")},
+        "origin": row.get("origin"),
         "viewer_url": ctx.links.board_url(bid),
         "links": {
             "self": f"/api/boards/{bid}",
@@ -185,18 +186,28 @@ def _generate(ctx: Context, data: dict) -> tuple[Instance, dict]:
                **answers(400, 413, 415, 422, 429)},
     summary="Create a board from an instance document or from generator parameters (role write)",
 )
-async def create_board(request: Request, response: Response, ctx: Ctx, caller: Creator) -> dict:
+async def create_board(
+    request: Request, response: Response, ctx: Ctx, caller: Creator,
+    source: Literal["upload", "editor"] = Query("upload", description="`editor`: the board was made in the viewer's "
+                                                "editor (an instance document, not generator parameters)"),
+    origin: int | None = Query(None, ge=1, le=2**63 - 1, description="with `source=editor`: the board it was edited from"),
+) -> dict:
+    if origin is not None and source != "editor":
+        raise ApiError(422, "origin", "an origin is recorded for boards made in the editor only: add source=editor")
+    if origin is not None and ctx.store.get_board(origin) is None:
+        raise ApiError(422, "origin", f"no board with id {origin} to have been edited from")
     raw = await request.body()
     ctype = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
     if ctype and ctype != "application/json" and not ctype.endswith("+json"):
         raise ApiError(415, "body", f"content type {ctype!r}: send JSON with Content-Type: application/json")
     # A small document is parsed in well under a millisecond: a hop to a worker
     # thread would cost more than it saves. Large ones, and generating, run off the loop.
+    made = (source, origin) if source == "editor" else None
     if len(raw) > INLINE_BODY:
-        row = await run_in_threadpool(lambda: _create(ctx, _decode(raw)))
+        row = await run_in_threadpool(lambda: _create(ctx, _decode(raw), made))
     else:
         data = _decode(raw)
-        row = await run_in_threadpool(_create, ctx, data) if "generate" in data else _create(ctx, data)
+        row = await run_in_threadpool(_create, ctx, data, made) if "generate" in data else _create(ctx, data, made)
     response.headers["Location"] = f"/api/boards/{row['id']}"
     return board_out(row, ctx)
 
@@ -216,8 +227,13 @@ def _decode(raw: bytes) -> dict:
     return data
 
 
-def _create(ctx: Context, data: dict) -> dict:
-    """Check and store a new board, from a document or from generator parameters."""
+def _create(ctx: Context, data: dict, made: tuple[str, int | None] | None = None) -> dict:
+    """Check and store a new board, from a document or from generator parameters.
+
+    ``made``: ``("editor", origin)`` for a board made in the viewer's editor.
+    """
+    if "generate" in data and made is not None:
+        raise ApiError(422, "source", "a board made in the editor is sent as an instance document, not generated")
     if "generate" in data:
         inst, params = _generate(ctx, data)
         source, generator = "generated", params
@@ -229,6 +245,8 @@ def _create(ctx: Context, data: dict) -> dict:
             raise ApiError(422, "body" if e.field == "(document)" else e.field, e.problem) from None
         source, generator = "upload", None
     _check_limits(ctx, inst.board.width, inst.board.height, len(inst.tiles))
+    if made is not None:
+        return ctx.store.add_board(inst, made[0], None, made[1])
     return ctx.store.add_board(inst, source, generator)
 
 

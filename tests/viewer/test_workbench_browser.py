@@ -117,7 +117,12 @@ def test_export_gif_of_a_solved_job_has_a_frame_per_step_plus_one(service, tabs,
 def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
     board = service.board(domino_doc())
     a = service.solved_job(board["id"], "bfs")
-    b = service.solved_job(board["id"], "rrt")
+    # The second job starts with the domino already formed one cell further east: a shorter plan.
+    r = service.http.post("/jobs", json={"board_id": board["id"], "planner": "ggd", "timeout_s": 60,
+                                         "tiles": [[2, 1], [3, 1], [1, 3]]})
+    assert r.status_code == 202, r.text
+    b = wait_for(lambda: (j := service.http.get(f"/jobs/{r.json()['id']}").json())["status"] == "solved" and j,
+                 90, "the second job")
     page, s = tabs.open_ok(board["viewer_url"])
     open_folder(page, "Compare plans")
     button(page, "Refresh jobs").click()
@@ -137,9 +142,10 @@ def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
         assert job["planner"] in counters[k] and f"of {lengths[k]}" in counters[k] and "ended" in counters[k]
     text = page.get_by_text("step", exact=False)
     assert text.count() > 0
-    if lengths[0] != lengths[1]:
-        short = "AB"[lengths.index(min(lengths))]
-        wait_for(lambda: page.get_by_text(f"{short} ends").first.is_visible(), 10, "the shorter plan's end marked")
+    assert lengths[0] != lengths[1], lengths
+    short = "AB"[lengths.index(min(lengths))]
+    assert f"{short}</b> is shorter" in cmp.status.content
+    wait_for(lambda: page.get_by_text(f"{short} ends").first.is_visible(), 10, "the shorter plan's end marked")
     button(page, "Stop comparing").click()
     wait_for(lambda: not cmp.active and s.scene is not None, 15, "the board back")
 
