@@ -129,6 +129,9 @@ def main() -> int:
         "",
     ])
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    old = args.out.read_text() if args.out.exists() else ""
+    if "\n## Notes" in old:  # kept from run to run
+        text += old[old.index("\n## Notes"):]
     args.out.write_text(text)
     print(output[-6000:])
     print(f"\nwrote {args.out}")
