@@ -90,3 +90,22 @@ def running_service() -> Iterator[None]:
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
 def test_contract(case: object) -> None:
     case.call_and_validate(excluded_checks=[ignored_auth])  # type: ignore[attr-defined]
+
+
+def test_allow_lists_every_method_of_the_path() -> None:
+    r = httpx.options(f"{URL}/api/boards/1")
+    assert r.status_code == 204 and r.headers["allow"] == "GET, DELETE, OPTIONS"
+    r = httpx.put(f"{URL}/api/boards/1", json={})
+    assert r.status_code == 405 and r.headers["allow"] == "GET, DELETE, OPTIONS"
+    assert r.json()["field"] == "method" and "allowed: GET, DELETE, OPTIONS" in r.json()["problem"]
+    assert httpx.delete(f"{URL}/api/jobs").headers["allow"] == "GET, POST, OPTIONS"
+
+
+def test_numbers_the_store_cannot_hold_are_422() -> None:
+    for path in ("/api/boards/9223372036854775808", "/api/jobs/0", "/api/boards?offset=9223372036854775808",
+                 "/api/jobs?board_id=99999999999999999999", "/api/jobs/1/frames?offset=-1"):
+        r = httpx.get(URL + path)
+        assert r.status_code == 422, (path, r.text)
+        assert r.json()["field"] in ("board_id", "job_id", "offset"), r.json()
+    r = httpx.post(f"{URL}/api/jobs", json={"board_id": 2**63})
+    assert r.status_code == 422 and r.json()["field"] == "board_id"
