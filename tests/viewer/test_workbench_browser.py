@@ -184,3 +184,34 @@ def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
     assert n["tiles"][: len(o["tiles"])] == o["tiles"]
     assert n["tiles"][len(o["tiles"]):] == [{"x": 6, "y": 3, "glues": ["B", None, None, None]}]
     assert n["target"] == o["target"] and n["glue_rules"] == o["glue_rules"]
+
+
+def test_a_shift_drag_paints_a_rectangle_problems_block_saving_and_undo_takes_it_back(service, tabs):
+    board = service.board(domino_doc("drag"))
+    page, s = tabs.open_ok(board["viewer_url"])
+    open_folder(page, "Edit board")
+    button(page, "Edit board").click()
+    ed = s.workbench.editor
+    wait_for(lambda: ed.active, 10, "the editor")
+    close_notices(page)
+    page.wait_for_timeout(800)
+    # Walls over (1, 3)..(3, 3): the third tile stands on (1, 3), so it ends up on a wall.
+    page.keyboard.down("Shift")
+    page.mouse.move(*floor_pixel(s, 1, 3))
+    page.mouse.down()
+    page.mouse.move(*floor_pixel(s, 2, 3), steps=4)
+    page.mouse.move(*floor_pixel(s, 3, 3), steps=4)
+    page.mouse.up()
+    page.keyboard.up("Shift")
+    wait_for(lambda: all(ed.draft.is_wall(x, 3) for x in (1, 2, 3)), 15, "the rectangle painted")
+    assert not ed.draft.is_wall(4, 3) and not ed.draft.is_wall(1, 2)
+    wait_for(lambda: page.get_by_text("1 tile on a wall").first.is_visible(), 10, "the problem shown")
+    assert ed.save_button.disabled
+    assert ed.save() is None and ed.saved is None  # refused while the problem stands
+    button(page, "Undo edit").click()  # the whole rectangle was one edit
+    wait_for(lambda: not any(ed.draft.is_wall(x, 3) for x in (1, 2, 3)), 10, "the rectangle undone")
+    wait_for(lambda: not ed.save_button.disabled, 10, "saving allowed again")
+    button(page, "Redo edit").click()
+    wait_for(lambda: ed.draft.is_wall(2, 3), 10, "the rectangle redone")
+    button(page, "Leave editor").click()
+    wait_for(lambda: not ed.active and s.scene is not None, 15, "the board back")
