@@ -116,13 +116,22 @@ class Viewer:
         except (AttributeError, KeyError, TypeError, IndexError):
             return None
 
-    def _connect(self, client: viser.ClientHandle) -> None:
+    def session_for(self, client: viser.ClientHandle) -> tuple[Session, bool]:
+        """A new tab's session, calling the API with its browser's token, and whether it may submit jobs.
+
+        Without tokens anyone may; with tokens only a ``write`` or ``admin``
+        browser, and a connection that did not come through ``/viewer/ws``
+        (so no token is known) only looks, with the viewer's own read token.
+        """
         session = Session(self, client)
         browser = self._browser(client)
         caller, token = browser if browser else (None, None)
         if token:  # the browser's own token: its jobs are its own, and the API says what it may do
             session.api = ServiceClient(self.api_url, token=token)
-        may_submit = self.token is None or getattr(caller, "role", "read") in ("write", "admin")
+        return session, self.token is None or getattr(caller, "role", "read") in ("write", "admin")
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session, may_submit = self.session_for(client)
         with self._lock:
             self.sessions[client.client_id] = session
         try:

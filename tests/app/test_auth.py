@@ -369,3 +369,38 @@ def test_health_says_whether_tokens_are_needed(guarded: TestClient, client: Test
     assert guarded.get("/api/health").json()["auth"] == "tokens"
     assert client.get("/api/health").json()["auth"] == "none"
     assert client.get("/api/health").json()["limits"]["max_active_jobs"] == 100
+
+
+def test_a_viewer_tab_acts_with_its_browsers_token() -> None:
+    """The scene connection's port says whose tab it is: its API calls carry that token, and read cannot solve."""
+    pytest.importorskip("viser")
+    from types import SimpleNamespace
+
+    from app.auth import Caller
+    from app.viewer import Viewer, page
+
+    viewer = Viewer("http://127.0.0.1:1", "127.0.0.1", 0, token="viewer-own-token-0123456789")
+    conns = {1: SimpleNamespace(remote_address=("127.0.0.1", 40001)),
+             2: SimpleNamespace(remote_address=("127.0.0.1", 40002)),
+             3: SimpleNamespace(remote_address=("127.0.0.1", 40003))}
+    viewer.server = SimpleNamespace(_websock_server=SimpleNamespace(_live_connections=conns))  # type: ignore[assignment]
+    with page._callers_lock:
+        page._callers[40001] = (Caller("alice", "read", "10.0.0.1"), READ)
+        page._callers[40002] = (Caller("bob", "write", "10.0.0.2"), WRITE)
+    try:
+        reader, may = viewer.session_for(SimpleNamespace(client_id=1))  # type: ignore[arg-type]
+        assert not may and reader.api.client.http.headers["authorization"] == f"Bearer {READ}"
+        writer, may = viewer.session_for(SimpleNamespace(client_id=2))  # type: ignore[arg-type]
+        assert may and writer.api.client.http.headers["authorization"] == f"Bearer {WRITE}"
+        direct, may = viewer.session_for(SimpleNamespace(client_id=3))  # type: ignore[arg-type]
+        assert not may and direct.api is viewer.api  # not through /viewer/ws: the viewer's own read token
+        open_viewer = Viewer("http://127.0.0.1:1", "127.0.0.1", 0)
+        open_viewer.server = viewer.server
+        assert open_viewer.session_for(SimpleNamespace(client_id=3))[1]  # type: ignore[arg-type]  # no tokens
+        for api in (reader.api, writer.api, viewer.api, open_viewer.api):
+            api.close()
+    finally:
+        with page._callers_lock:
+            page._callers.pop(40001, None)
+            page._callers.pop(40002, None)
+        viewer.server = None
