@@ -18,6 +18,8 @@ Tokens are compared in constant time and never written to a log.
 from __future__ import annotations
 
 import hmac
+import html
+import json
 import logging
 import re
 import secrets
@@ -87,6 +89,8 @@ def parse_tokens(text: str, source: str = "tokens") -> tuple[Token, ...]:
             raise TokenFileError(f"{where}: name {name!r} must be 1-64 letters, digits or _.@-")
         if role not in RANK:
             raise TokenFileError(f"{where}: role {role!r} is not one of {', '.join(ROLES)}")
+        if not (secret.isascii() and secret.isprintable()):
+            raise TokenFileError(f"{where}: the token of {name!r} must be printable ASCII")
         if len(secret) < MIN_TOKEN:
             raise TokenFileError(f"{where}: the token of {name!r} has {len(secret)} characters; at least {MIN_TOKEN}")
         if name in names:
@@ -243,8 +247,6 @@ class AuthGate:
 
 
 def _json(body: dict) -> bytes:
-    import json
-
     return json.dumps(body).encode()
 
 
@@ -256,8 +258,6 @@ async def _send(send: Any, status: int, body: bytes, ctype: str, headers: list[t
 
 
 def _login_page(scope: dict, bad: bool) -> bytes:
-    import html
-
     path = html.escape(scope.get("path", "/viewer"), quote=True)
     note = "<p style='color:#b00'>That token is not known.</p>" if bad else ""
     return (
