@@ -198,6 +198,7 @@ def test_tilt_serve_refuses_an_open_door(tmp_path: Path) -> None:
     assert len(lines) == 1 and "TILT_API_TOKENS" in lines[0] and "TILT_ALLOW_OPEN=1" in lines[0], err
 
 
+@pytest.mark.slow
 def test_tilt_serve_opens_when_told_to(tmp_path: Path) -> None:
     port = free_port()
     proc = _serve(tmp_path, TILT_HOST="0.0.0.0", TILT_PORT=str(port), TILT_ALLOW_OPEN="1")
@@ -241,6 +242,7 @@ def test_tokens_never_reach_the_logs(tmp_path: Path, caplog: pytest.LogCaptureFi
     assert ADMIN not in record.getMessage() and "token=***&x=1" in record.getMessage()
 
 
+@pytest.mark.slow
 def test_access_log_of_a_live_service_has_no_tokens(tmp_path: Path) -> None:
     (tmp_path / "tokens").write_text(TOKENS)
     port = free_port()

@@ -14,6 +14,9 @@ from app.client import AsyncClient, Board, Client, Frames, Job, ServiceError, So
 from service_support import LiveServer, tiny_doc
 from tiltcore.cli import main
 
+#: Each module run starts a real service (a few seconds).
+pytestmark = pytest.mark.slow
+
 READ = "client-read-0123456789"
 WRITE = "client-write-0123456789"
 
