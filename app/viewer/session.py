@@ -215,6 +215,7 @@ class Session:
             if self.scene is not None:
                 self.scene.remove()
             self.scene = BoardScene(self.client, instance)
+            self.moves_text.disabled = False
             self.scene.set_color_by(self.color_dropdown.value)
             self.hand = HandTrack(instance)
             self.active = "hand"
@@ -254,7 +255,7 @@ class Session:
     def tilt(self, direction: str) -> bool:
         """A step (or full tilt) in ``direction`` by hand; False if nothing moved."""
         with self.cond:
-            if self.hand is None:
+            if self.hand is None or self.scene is None:  # no board shown (comparing or editing)
                 return False
             hand = self._take_hand()
             tr = hand.move(direction, self.full_tilt)
@@ -268,7 +269,7 @@ class Session:
 
     def undo(self) -> None:
         with self.cond:
-            if self.hand is None:
+            if self.hand is None or self.scene is None:
                 return
             hand = self._take_hand()
             tr = hand.undo()
@@ -279,7 +280,7 @@ class Session:
 
     def redo(self) -> None:
         with self.cond:
-            if self.hand is None:
+            if self.hand is None or self.scene is None:
                 return
             hand = self._take_hand()
             tr = hand.redo()
@@ -291,7 +292,7 @@ class Session:
     def reset(self) -> None:
         """Back to the board's initial configuration (the plan's playhead too)."""
         with self.cond:
-            if self.hand is None:
+            if self.hand is None or self.scene is None:
                 return
             self.playing = False
             self.active = "hand"
@@ -654,6 +655,9 @@ class Session:
             if self.scene is not None:
                 self.scene.remove()
                 self.scene = None
+            # Button groups cannot be disabled in viser: tilt, undo, redo and reset check for a scene instead.
+            for control in (self.moves_text, self.play_button):
+                control.disabled = True  # until a board is shown again
 
     def shown_path(self) -> str:
         """Steps from the board's initial configuration (or the job's start) to what the board shows."""

@@ -270,6 +270,7 @@ class ComparePanel:
         self.playing = False
         self.active = False
         self._thread: threading.Thread | None = None
+        self._lock = threading.RLock()
         self.group.on_click(lambda e: self.refresh())
         self.compare_button.on_click(lambda e: self.compare())
         self.play.on_click(lambda e: self.toggle())
@@ -350,17 +351,35 @@ class ComparePanel:
         self.playing = False
         self.go(int(event.target.value))
 
-    def go(self, index: int) -> None:
-        """Both plans to step ``index`` (each stops at its own end)."""
-        if not self.tracks:
-            return
-        self.index = max(0, min(int(index), max(t.last for t in self.tracks)))
-        for t, scene in zip(self.tracks, self.scenes):
-            t.go(min(self.index, t.last))
-            scene.show(t.frame)
+    def go(self, index: int, slide_s: float = 0.0) -> None:
+        """Both plans to step ``index`` (each stops at its own end); ``slide_s``: tiles slide there."""
+        with self._lock:
+            if not self.tracks:
+                return
+            self.index = max(0, min(int(index), max(t.last for t in self.tracks)))
+            moves = []
+            for t in self.tracks:
+                before = np.array(t.frame.xy, np.float32).reshape(-1, 2)
+                t.go(min(self.index, t.last))
+                moves.append((before, np.array(t.frame.xy, np.float32).reshape(-1, 2)))
+            scenes, frames = list(self.scenes), [t.frame for t in self.tracks]
+        if slide_s > 0:
+            t0 = time.monotonic()
+            while self.active:
+                u = (time.monotonic() - t0) / slide_s
+                if u >= 1:
+                    break
+                f = u * u * (3 - 2 * u)
+                for scene, (a, b) in zip(scenes, moves):
+                    if not np.array_equal(a, b):
+                        scene.place(a + (b - a) * f)
+                time.sleep(1 / 30)
+        for scene, frame in zip(scenes, frames):
+            scene.show(frame)
         self._show()
 
     def toggle(self) -> None:
+        """Play both plans from the current step (from the start once both have ended), or pause."""
         if not self.tracks:
             return
         if not self.playing and self.index >= max(t.last for t in self.tracks):
@@ -399,18 +418,25 @@ class ComparePanel:
             if not self.playing:
                 time.sleep(0.05)
                 continue
-            last = max(t.last for t in self.tracks)
+            tracks = self.tracks
+            if not tracks:
+                break
+            last = max(t.last for t in tracks)
             if self.index >= last:
                 self.playing = False
                 self.play.label = "Play both"
                 continue
-            self.go(self.index + 1)
-            time.sleep(1.0 / max(0.5, self.s.speed))
+            step_s = 1.0 / max(0.5, self.s.speed)
+            self.go(self.index + 1, slide_s=min(0.35, 0.8 * step_s))
+            time.sleep(max(0.0, step_s - min(0.35, 0.8 * step_s)))
 
     def stop(self, reload: bool = True) -> None:
         """Leave the comparison; the board comes back (``reload``)."""
         was = self.active
         self.active = self.playing = False
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(2.0)
+        self._thread = None
         for scene in self.scenes:
             scene.remove()
         for label in self.labels:
