@@ -60,6 +60,7 @@ class ServiceClient:
         self.client = Client(self.base, token=token or "", timeout=timeout)
 
     def close(self) -> None:
+        """Close the HTTP connections."""
         self.client.close()
 
     # -- boards -----------------------------------------------------------------
@@ -130,6 +131,7 @@ class ServiceClient:
 
     # -- jobs ----------------------------------------------------------------------
     def job(self, job_id: str) -> dict:
+        """The service's record of a job."""
         return self.client.job(_id(job_id)).raw
 
     def submit(self, board_id: str, planner: str, timeout_s: float, options: dict | None = None,
@@ -141,6 +143,7 @@ class ServiceClient:
         return str(job.id)
 
     def cancel(self, job_id: str) -> None:
+        """Ask the service to stop a job."""
         self.client.cancel(_id(job_id))
 
     def solution(self, job_id: str) -> dict:

@@ -97,23 +97,29 @@ class BoardDraft:
     # -- reading -------------------------------------------------------------------------
     @property
     def rows(self) -> list[str]:
+        """The board's rows, ``#`` for a wall and ``.`` for an open cell."""
         return self.doc["board"]["rows"]
 
     @property
     def tiles(self) -> list[dict]:
+        """The tiles as native documents hold them (``x``, ``y``, ``glues``, ``fixed``)."""
         return self.doc["tiles"]
 
     @property
     def target(self) -> list[list[int]]:
+        """The target's cells as ``[x, y]`` pairs."""
         return self.doc["target"]
 
     def inside(self, x: int, y: int) -> bool:
+        """True if (x, y) is a cell of the board."""
         return 0 <= x < self.width and 0 <= y < self.height
 
     def is_wall(self, x: int, y: int) -> bool:
+        """True for a wall cell (and anything outside the board)."""
         return not self.inside(x, y) or self.rows[y][x] == "#"
 
     def tile_at(self, x: int, y: int) -> int | None:
+        """The index of the tile on (x, y), or None."""
         return next((i for i, t in enumerate(self.tiles) if t["x"] == x and t["y"] == y), None)
 
     def kinds(self) -> list[Glues]:
@@ -121,6 +127,7 @@ class BoardDraft:
         return list(dict.fromkeys(tuple(t["glues"]) for t in self.tiles))
 
     def rules_text(self) -> str:
+        """The glue rules as typed in the editor: ``A-B, C-D``."""
         return ", ".join(f"{a}-{b}" for a, b in self.doc["glue_rules"]["pairs"])
 
     def problems(self) -> list[tuple[str, list[Cell]]]:
@@ -232,9 +239,11 @@ class BoardDraft:
         return True
 
     def set_name(self, name: str) -> None:
+        """Name the board (not an edit: it is not undone)."""
         self.doc["name"] = name
 
     def undo(self) -> bool:
+        """Take back the last edit; False if there is none."""
         if not self._undo:
             return False
         self._redo.append(self.doc)
@@ -242,6 +251,7 @@ class BoardDraft:
         return True
 
     def redo(self) -> bool:
+        """Make again the last edit taken back; False if there is none."""
         if not self._redo:
             return False
         self._undo.append(self.doc)
@@ -250,10 +260,12 @@ class BoardDraft:
 
     @property
     def can_undo(self) -> bool:
+        """True if there is an edit to take back."""
         return bool(self._undo)
 
     @property
     def can_redo(self) -> bool:
+        """True if there is an edit taken back to make again."""
         return bool(self._redo)
 
 
@@ -302,6 +314,7 @@ class DraftScene:
         self.handles: list[Any] = []
 
     def draw(self, draft: BoardDraft, bad: set[Cell]) -> None:
+        """Draw the draft afresh, the cells in ``bad`` marked as problems."""
         scene, p = self.client.scene, self.prefix
         w, h = draft.width, draft.height
         layer = max(0.03, 0.004 * max(w, h))
@@ -356,6 +369,7 @@ class DraftScene:
                                                       cast_shadow=False, receive_shadow=False))
 
     def clear(self) -> None:
+        """Take the draft off the scene."""
         for handle in self.handles:
             try:
                 handle.remove()
@@ -515,6 +529,7 @@ class EditorPanel:
         return self.apply([cell], tool)
 
     def apply(self, cells: list[Cell], tool: str | None = None) -> bool:
+        """Apply the tool (the chosen one by default) to cells, as one edit; then redraw."""
         if not self.active or self.draft is None:
             return False
         changed = self.draft.apply(tool or str(self.tool.value), cells, self.glues())
@@ -536,6 +551,7 @@ class EditorPanel:
         self.apply(cells[:10_000])
 
     def apply_rules(self) -> bool:
+        """Set the glue rules from the *Glue rules* field and the reflexive box (one edit)."""
         if self.draft is None:
             return False
         try:
@@ -548,10 +564,12 @@ class EditorPanel:
         return changed
 
     def undo(self) -> None:
+        """Take back the last edit."""
         if self.draft is not None and self.draft.undo():
             self._after_history()
 
     def redo(self) -> None:
+        """Make again the last edit taken back."""
         if self.draft is not None and self.draft.redo():
             self._after_history()
 
@@ -564,9 +582,11 @@ class EditorPanel:
 
     # -- showing and saving -------------------------------------------------------------------
     def problems(self) -> list[str]:
+        """What keeps the draft from being saved, in words."""
         return [text for text, _ in self.draft.problems()] if self.draft is not None else []
 
     def redraw(self) -> None:
+        """Draw the draft, list its problems, and allow saving only without any."""
         draft = self.draft
         if draft is None:
             return
