@@ -229,6 +229,16 @@ class BoardDraft:
             return True
         raise ValueError(f"tool: {tool!r} is not one of {', '.join(TOOLS)}")
 
+    def retype(self, old: Glues, new: Glues) -> bool:
+        """Give every tile of type ``old`` the glues ``new`` (one edit); False if none changed."""
+        hits = [t for t in self.tiles if tuple(t["glues"]) == tuple(old)]
+        if not hits or tuple(old) == tuple(new):
+            return False
+        self._save()
+        for t in hits:
+            t["glues"] = list(new)
+        return True
+
     def set_rules(self, pairs: list[tuple[str, str]], reflexive: bool) -> bool:
         """Replace the glue rules (pairs stick in both orders); False if unchanged."""
         new = {"pairs": [list(p) for p in pairs], "reflexive": bool(reflexive)}
@@ -426,6 +436,8 @@ class EditorPanel:
                                          hint="click a cell; shift-drag a rectangle to apply to all its cells")
             self.palette = gui.add_dropdown("Tile type", (NEW_TYPE,), visible=False)
             self.glue_fields = [gui.add_text(f"Glue {d}", "", visible=False) for d in "NESW"]
+            self.retype_button = gui.add_button("Change this type", visible=False,
+                                                hint="give every tile of the chosen type the glues above")
             self.rules = gui.add_text("Glue rules", "", visible=False, hint="pairs that stick, e.g. A-B, C-D")
             self.reflexive = gui.add_checkbox("Equal labels stick", False, visible=False)
             self.rules_button = gui.add_button("Apply glue rules", visible=False)
@@ -437,10 +449,11 @@ class EditorPanel:
         self.edit_button.on_click(lambda e: self.start())
         self.palette.on_update(self._on_palette)
         self.rules_button.on_click(lambda e: self.apply_rules())
+        self.retype_button.on_click(lambda e: self.retype())
         self.history.on_click(lambda e: self.undo() if e.target.value == "Undo edit" else self.redo())
         self.save_button.on_click(lambda e: self.save())
         self.leave_button.on_click(lambda e: self.stop())
-        self._controls = [self.tool, self.palette, *self.glue_fields, self.rules, self.reflexive, self.rules_button,
+        self._controls = [self.tool, self.palette, *self.glue_fields, self.retype_button, self.rules, self.reflexive, self.rules_button,
                           self.history, self.name, self.save_button, self.leave_button]
 
     # -- entering and leaving ------------------------------------------------------------
@@ -549,6 +562,18 @@ class EditorPanel:
         if tool in ("Tile", "Remove tile", "Set glues"):  # a rectangle of tiles: only on open cells
             cells = [c for c in cells if self.draft is not None and not self.draft.is_wall(*c)]
         self.apply(cells[:10_000])
+
+    def retype(self) -> bool:
+        """Give every tile of the type chosen in *Tile type* the glues of the glue fields."""
+        if self.draft is None:
+            return False
+        old = next((k for k in self.draft.kinds() if type_name(k) == str(self.palette.value)), None)
+        if old is None or not self.draft.retype(old, self.glues()):
+            return False
+        self._refresh_palette()
+        self.palette.value = type_name(self.glues())  # the type now goes by its new glues
+        self.redraw()
+        return True
 
     def apply_rules(self) -> bool:
         """Set the glue rules from the *Glue rules* field and the reflexive box (one edit)."""

@@ -111,6 +111,18 @@ def test_a_blank_board_needs_tiles_and_a_target():
         BoardDraft.blank(2, 9)
 
 
+def test_a_tile_type_is_changed_on_every_tile_of_it_in_one_edit():
+    doc = domino_doc()
+    doc["tiles"].append({"x": 4, "y": 3, "glues": [None, None, None, None]})
+    d = BoardDraft(formats.to_native(formats.from_data(doc)))
+    assert d.retype((None, None, None, None), ("C", None, None, None))
+    assert [t["glues"] for t in d.tiles][2:] == [["C", None, None, None]] * 2
+    assert ("C", None, None, None) in d.kinds() and (None, None, None, None) not in d.kinds()
+    assert not d.retype((None, None, None, None), ("D", None, None, None))  # no tile of that type is left
+    d.undo()
+    assert [t["glues"] for t in d.tiles][2:] == [[None] * 4] * 2
+
+
 def test_glue_rules_are_read_in_either_dash_and_refused_when_bad(domino):
     assert parse_rules("A-B, c – d;") == [("A", "B"), ("c", "d")]
     with pytest.raises(ValueError, match="glue rules"):
