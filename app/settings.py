@@ -120,6 +120,15 @@ class Settings:
             return False
 
     @property
+    def fair_use(self) -> bool:
+        """Whether fair-use limits apply: with tokens (per token), or open beyond loopback (per address).
+
+        On loopback without tokens every caller is the same trusted local user,
+        so a per-address limit would only throttle that one user.
+        """
+        return self.api_tokens is not None or not self.loopback
+
+    @property
     def api_url(self) -> str:
         host = f"[{self.client_host}]" if ":" in self.client_host else self.client_host
         return f"http://{host}:{self.port}"

@@ -127,6 +127,8 @@ JobId = Annotated[int, Path(ge=1, le=MAX_ID, description="a job's id")]
 def _creating(ctx: Ctx, caller: Annotated[Caller, need("write")]) -> Caller:
     """A write caller within the rate limit on creating boards and jobs; 429 with Retry-After beyond it."""
     assert ctx.creations is not None
+    if not ctx.settings.fair_use:
+        return caller
     wait = ctx.creations.take(caller.key)
     if wait > 0:
         s = ctx.settings

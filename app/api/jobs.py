@@ -115,7 +115,7 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: 
         job = ctx.store.add_job(
             body.board_id, planner, float(timeout), body.options,
             [list(c) for c in body.tiles] if body.tiles is not None else None, body.max_nodes, s.max_queue,
-            token_name=caller.name, owner=caller.key, max_active=s.max_active_jobs,
+            token_name=caller.name, owner=caller.key, max_active=s.max_active_jobs if s.fair_use else 0,
         )
     except QueueFull as e:
         raise ApiError(429, "queue", f"{e}; retry later", headers={"Retry-After": "5"}) from None

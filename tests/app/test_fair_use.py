@@ -41,7 +41,8 @@ def test_token_bucket_never_allows_more_than_burst_plus_rate_times_time(gaps: li
 
 
 def test_creating_beyond_the_rate_is_429_with_retry_after(tmp_path: Path) -> None:
-    settings = make_settings(tmp_path / "tilt.db", create_burst=3, create_rate=0.01)
+    # open beyond loopback without tokens: the limits count per client address
+    settings = make_settings(tmp_path / "tilt.db", create_burst=3, create_rate=0.01, host="0.0.0.0", allow_open=True)
     with TestClient(create_app(settings)) as c:
         bid = create_board(c, tiny_doc())
         assert c.post("/api/jobs", json={"board_id": bid, "planner": "bfs", "timeout_s": 5}).status_code == 202
@@ -92,3 +93,15 @@ def test_active_jobs_per_submitter(tmp_path: Path) -> None:
 
         wait_job(Authed(), first.json()["id"], timeout=60)
         assert c.post("/api/jobs", json=slow, headers=one).status_code == 202
+
+
+def test_on_loopback_without_tokens_there_are_no_limits(tmp_path: Path) -> None:
+    """One trusted local user: everything works as it did before fair use."""
+    settings = make_settings(tmp_path / "tilt.db", create_burst=1, create_rate=0.01, max_active_jobs=1)
+    assert not settings.fair_use
+    with TestClient(create_app(settings)) as c:
+        bid = create_board(c, tiny_doc())
+        assert c.post("/api/boards", json=tiny_doc()).status_code == 201
+        slow = {"board_id": bid, "planner": "test-sleep", "timeout_s": 30}
+        assert c.post("/api/jobs", json=slow).status_code == 202
+        assert c.post("/api/jobs", json=slow).status_code == 202
