@@ -447,6 +447,8 @@ class ComparePanel:
             self.timeline = None
         self.play.visible = self.stop_button.visible = False
         self.play.label = "Play both"
+        if was:
+            self.status.content = ""
         if was and reload and self.s.board_id is not None:
             self.s.open_board(self.s.board_id)
 
