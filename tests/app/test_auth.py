@@ -406,3 +406,69 @@ def test_a_viewer_tab_acts_with_its_browsers_token() -> None:
             page._callers.pop(40001, None)
             page._callers.pop(40002, None)
         viewer.server = None
+
+
+@pytest.mark.browser
+@pytest.mark.slow
+def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: Path) -> None:
+    """Real Chromium: no page and no scene without signing in; signed in, the tab acts with the browser's token."""
+    chromium = Path("/usr/bin/chromium")
+    if not chromium.exists():
+        pytest.skip(f"{chromium} is missing (apt-get install chromium)")
+    os.environ.setdefault("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
+    import threading
+
+    import uvicorn
+    from playwright.sync_api import sync_playwright
+
+    (tmp_path / "tokens").write_text(TOKENS)
+    port = free_port()
+    settings = Settings.from_env({}, db=tmp_path / "tilt.db", host="127.0.0.1", port=port, viewer=True,
+                                 viewer_port=free_port(), workers=1, api_tokens=tmp_path / "tokens")
+    app = create_app(settings)
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    url = f"http://127.0.0.1:{port}"
+    try:
+        end = time.monotonic() + 60
+        while not server.started:
+            assert thread.is_alive() and time.monotonic() < end, "the service did not start"
+            time.sleep(0.05)
+        viewer = app.state.ctx.links.viewer
+        bid = httpx.post(f"{url}/api/boards", json=tiny_doc(), headers=bearer(WRITE)).json()["id"]
+
+        def session_after(known: set) -> object:
+            end = time.monotonic() + 60
+            while time.monotonic() < end:
+                fresh = [s for cid, s in list(viewer.sessions.items()) if cid not in known and s.ready.is_set()]
+                if fresh:
+                    return fresh[0]
+                time.sleep(0.05)
+            raise AssertionError("no viewer session")
+
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=str(chromium), headless=True,
+                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+            try:
+                stranger = browser.new_context()
+                page = stranger.new_page()
+                r = page.goto(f"{url}/viewer/board/{bid}")
+                assert r is not None and r.status == 401 and page.locator("input[name=token]").count() == 1
+                assert not viewer.sessions  # no scene either
+                for token, may in ((READ, False), (WRITE, True)):
+                    ctx = browser.new_context()
+                    page = ctx.new_page()
+                    known = set(viewer.sessions)
+                    r = page.goto(f"{url}/viewer/board/{bid}?token={token}")
+                    assert r is not None and r.status == 200 and token not in page.url
+                    s = session_after(known)
+                    assert s.error is None and s.board_id == str(bid)
+                    assert s.api.client.http.headers["authorization"] == f"Bearer {token}"
+                    assert s.solve_button.disabled is (not may)
+                    ctx.close()
+            finally:
+                browser.close()
+    finally:
+        server.should_exit = True
+        thread.join(30)
