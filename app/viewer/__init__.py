@@ -144,6 +144,7 @@ class Viewer:
                 session.solve_button.disabled = True
                 session.solve_status.content = ("<div style='font-size:0.85em'><i>Solving needs a token with role "
                                                 "write; this one may look, play and tilt.</i></div>")
+                session.workbench.read_only()
         except Exception as e:  # never leave a tab blank without a word
             log.exception("viewer session %s failed to open %s", client.client_id, path)
             session.ready.set()

@@ -428,6 +428,7 @@ class EditorPanel:
         self.active = False
         self.scene = DraftScene(session.client)
         self.saved: str | None = None
+        self.may_save = True  # False for a browser whose token may only read
         self.folder = gui.add_folder("Edit board", order=order, expand_by_default=False)
         with self.folder:
             self.edit_button = gui.add_button("Edit board", icon=viser.Icon.PENCIL,
@@ -618,7 +619,7 @@ class EditorPanel:
         problems = draft.problems()
         bad = {c for text, cells in problems if "connected" not in text for c in cells}
         self.scene.draw(draft, bad)
-        self.save_button.disabled = bool(problems)
+        self.save_button.disabled = bool(problems) or not self.may_save
         n = len(draft.tiles)
         head = (f"<b>Editing</b> {'a copy of board ' + html.escape(self.origin) if self.origin else 'a new board'}: "
                 f"{draft.width}×{draft.height}, {n} tile{'s' * (n != 1)}, {len(draft.target)} target cells")

@@ -113,7 +113,7 @@ class NewBoardPanel:
     def offer_examples(self, show: bool) -> None:
         """Show "Add example boards" (on a service with no boards) or hide it."""
         self.examples_button.visible = show
-        if show:
+        if show and not self.examples_button.disabled:
             self.status.content = _small("<i>The service has no boards yet: make one, or add the examples.</i>")
 
     def _on_preset(self, event: Any) -> None:
@@ -463,6 +463,15 @@ class Workbench:
         self.export = ExportPanel(session, order=4.5)
         self.compare = ComparePanel(session, order=3.5)
         self.editor = EditorPanel(session, order=5.5)
+
+    def read_only(self) -> None:
+        """A browser whose token may not create boards: the buttons that would are off, and say why."""
+        nb, ed = self.new_board, self.editor
+        for b in (nb.create_button, nb.examples_button, ed.save_button):
+            b.disabled = True
+        ed.may_save = False
+        nb.status.content = _small("<i>Making boards needs a token with role write; this one may look, play "
+                                   "and tilt.</i>")
 
     def board_closing(self) -> None:
         """Another board is about to be shown: end the comparison and the editing."""
