@@ -39,10 +39,17 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if seeds > 1:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not; mmp solves some large boards where mmpt's
-    # pull towards the target area crowds the tiles (p2's cave_10_120_3_3
-    # and cave_13_120_5_5); ggd stays last as the complete search
-    return [("mmpt", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
+    # in 10 s that mmpt did not. Steps that add one given cell and steps
+    # that may add any next cell each solve p3 instances the other does
+    # not (maze_20_120_0_5 and cave_25_80_0_3); mmp solves some large
+    # boards where mmpt's pull towards the target area crowds the tiles
+    # (p2's cave_10_120_3_3 and cave_13_120_5_5); ggd stays last as the
+    # complete search
+    return [("mmpt", 0.3), ("mmpt:single", 0.45), ("mmp", 0.8), ("ggd", 1.0)]
+
+
+#: Options of the variants a schedule may name as ``planner:variant``.
+VARIANTS = {"single": {"step_multi": False}}
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
@@ -61,14 +68,16 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
         sub = limits.sub(budget)
         sub.start = limits.start
         t0 = time.perf_counter()
+        label = name
+        name, _, variant = name.partition(":")
         try:
-            result = REGISTRY[name].fn(instance, sub, dict(options))
+            result = REGISTRY[name].fn(instance, sub, {**VARIANTS.get(variant, {}), **options})
         except PlannerError:
             continue
         seconds = time.perf_counter() - t0
         nodes += result.nodes
         peak = max(peak, result.peak_mb, sub.peak_mb)
-        tried.append({"planner": name, "status": result.status, "seconds": round(seconds, 3)})
+        tried.append({"planner": label, "status": result.status, "seconds": round(seconds, 3)})
         if result.status == "solved" and verify(instance, result.moves):
             out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
                          extra={"used": name, "tried": tried})
