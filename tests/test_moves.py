@@ -97,6 +97,14 @@ def test_plain_strings_replay_as_the_simulator_does() -> None:
             assert ours == sim_replay(inst, moves, tilt)
 
 
+@settings(max_examples=40)
+@given(st.lists(st.tuples(st.sampled_from("NESW"), st.booleans()), max_size=25), st.integers(0, 30))
+def test_frames_from_a_later_one_on_are_the_tail_of_all_frames(moves: list[tuple[str, bool]], first: int) -> None:
+    whole = replay(line_instance(), moves)
+    tail = replay(line_instance(), moves, first=min(first, len(moves)))
+    assert [(f.xy, f.moved, f.polyominoes) for f in tail] == [(f.xy, f.moved, f.polyominoes) for f in whole[min(first, len(moves)):]]
+
+
 def test_tilt_mode_turns_every_move_into_a_tilt() -> None:
     inst = line_instance()
     sim = Simulator(inst)

@@ -197,16 +197,19 @@ def play(sim: Simulator, moves: list[Move], full_tilt: bool = False) -> list[boo
     return [sim.tilt(d) if (t or full_tilt) else sim.step(d) for d, t in moves]
 
 
-def replay(instance: Instance, moves: list[Move], full_tilt: bool = False) -> list[Frame]:
-    """Frames after loading and after each move (``frames[k]`` after ``moves[k-1]``).
+def replay(instance: Instance, moves: list[Move], full_tilt: bool = False, first: int = 0) -> list[Frame]:
+    """Frames after loading and after each move (``frames[k]`` after ``moves[k-1]``), from frame ``first`` on.
 
     ``full_tilt`` makes every move a tilt (the ``--tilt`` flag, the API's
     ``mode: tilt``); otherwise moves marked as tilts tilt and the rest step.
-    The rules are the simulator's.
+    The rules are the simulator's. Moves before frame ``first`` are played
+    without keeping their frames, so a page late in a long plan costs its
+    own frames, not all those before it.
     """
     sim = Simulator(instance)
-    frames = [sim.frame(True)]
-    for d, t in moves:
+    moved = play(sim, moves[:first], full_tilt)
+    frames = [sim.frame(moved[-1] if moved else True)]
+    for d, t in moves[first:]:
         moved = sim.tilt(d) if (t or full_tilt) else sim.step(d)
         frames.append(sim.frame(moved))
     return frames

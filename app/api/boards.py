@@ -118,11 +118,11 @@ def check_moves(moves: str, ctx: Context, tiles: int) -> list[Move]:
         raise ApiError(422, f"moves[{e.index}]", getattr(e, "problem", None) or str(e).split(": ", 1)[1]) from None
 
 
-def frames(inst: Instance, moves: str | list[Move], full_tilt: bool = False) -> list[dict]:
-    """Frames after loading and after each move (a plain string or expanded moves), as the API shows them."""
+def frames(inst: Instance, moves: str | list[Move], full_tilt: bool = False, first: int = 0) -> list[dict]:
+    """Frames after loading and after each move (a plain string or expanded moves), from frame ``first`` on."""
     steps = expand(moves) if isinstance(moves, str) else moves
     out = []
-    for k, f in enumerate(replay_moves(inst, steps, full_tilt)):
+    for k, f in enumerate(replay_moves(inst, steps, full_tilt, first), first):
         out.append({
             "move": to_string([(steps[k - 1][0], steps[k - 1][1] and not full_tilt)]) if k else None,
             "tiles": [list(c) for c in f.xy],

@@ -180,7 +180,7 @@ def job_frames(
         raise ApiError(422, "limit", f"the plan has {total} frames; fetch at most {most} at a time with offset and limit")
     # Replay up to the last frame asked for, then cut out the page.
     end = min(total, offset + count)
-    page = frames(inst, moves[: max(0, end - 1)])[offset:end] if offset < total else []
+    page = frames(inst, moves[: max(0, end - 1)], first=offset) if offset < total else []
     return JSONResponse({"job_id": job_id, "board_id": job["board_id"], "moves": moves, "offset": offset,
                          "total": total, "frames": page})
 
