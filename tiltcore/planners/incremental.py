@@ -39,7 +39,7 @@ THRESHOLD = 4
 #: Memory the pairwise-distance rows of MMP/MMPT may take.
 DISTANCE_MB = 64.0
 #: Share of the time left that the orders of one tiling may take.
-TILING_SHARE = 0.3
+TILING_SHARE = 0.4
 #: Nodes one step search may store before the next cell or order is tried
 #: (all of them again with four times as many if nothing else is left), and
 #: the weight on h in its f = g + weight * h. Small steps that give up early

@@ -45,7 +45,7 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # boards where mmpt's pull towards the target area crowds the tiles
     # (p2's cave_10_120_3_3 and cave_13_120_5_5); ggd stays last as the
     # complete search
-    return [("mmpt", 0.3), ("mmpt:single", 0.45), ("mmp", 0.8), ("ggd", 1.0)]
+    return [("mmpt", 0.4), ("mmpt:single", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
