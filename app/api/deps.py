@@ -1,8 +1,11 @@
 """Shared dependencies of the routes, as ``Annotated`` types.
 
 The lifespan in :mod:`app.main` builds one :class:`Context` (settings, store,
-executor, viewer links) and keeps it on ``app.state``; routes ask for it with
-``ctx: Ctx``.
+executor, viewer links, the creation rate limit) and keeps it on
+``app.state``; routes ask for it with ``ctx: Ctx``. Ids and paging numbers
+are bounded to what the store holds (:data:`MAX_ID`); :data:`Creator` is the
+caller of a route that creates (role ``write``, within the rate limit), and
+:func:`answers` lists the error codes a route documents.
 """
 
 from __future__ import annotations
