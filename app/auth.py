@@ -73,7 +73,22 @@ class Caller:
 
 
 def parse_tokens(text: str, source: str = "tokens") -> tuple[Token, ...]:
-    """Tokens from the text of a tokens file; :class:`TokenFileError` names ``source``, the line and the problem."""
+    """Tokens from the text of a tokens file.
+
+    Parameters
+    ----------
+    text : str
+        Lines of ``NAME ROLE TOKEN``; blanks between, ``#`` starts a comment.
+    source : str
+        What to call the text in errors (the file's path).
+
+    Returns
+    -------
+    tuple of Token
+        In file order. Names and tokens are unique, tokens printable ASCII of
+        at least 16 characters; otherwise :class:`TokenFileError` names
+        ``source``, the line and the problem.
+    """
     out: list[Token] = []
     names: dict[str, int] = {}
     secrets_seen: dict[str, int] = {}
@@ -106,7 +121,18 @@ def parse_tokens(text: str, source: str = "tokens") -> tuple[Token, ...]:
 
 
 def load_tokens(path: str | Path) -> "Tokens":
-    """The tokens in the file at ``path``; :class:`TokenFileError` if it cannot be read or parsed."""
+    """The tokens in the file at ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The tokens file (``TILT_API_TOKENS``).
+
+    Returns
+    -------
+    Tokens
+        Raises :class:`TokenFileError` if the file cannot be read or has a bad line.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -285,7 +311,18 @@ def caller_of(request: Request) -> Caller:
 
 
 def need(role: str) -> Any:
-    """A dependency that lets callers with at least ``role`` through and answers 403 to the others."""
+    """A dependency that lets callers with at least ``role`` through and answers 403 to the others.
+
+    Parameters
+    ----------
+    role : {"read", "write", "admin"}
+        The least role the route needs.
+
+    Returns
+    -------
+    fastapi.params.Depends
+        For ``dependencies=[...]`` or ``Annotated[Caller, need(...)]``; it gives the :class:`Caller`.
+    """
     assert role in RANK, role
 
     def check(request: Request) -> Caller:
