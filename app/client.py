@@ -243,33 +243,40 @@ class _Calls:
     """The calls of the service, each a generator: it yields requests and gets their responses."""
 
     def _health(self) -> Op[dict]:
+        """The service's health: database, workers, queue, limits, whether tokens are needed."""
         r = yield _Request("GET", "/api/health", ok=(200, 503))
         return r.json()
 
     def _planners(self) -> Op[dict]:
+        """The planners the service runs and its default one."""
         r = yield _Request("GET", "/api/planners")
         return r.json()
 
     def _create_board(self, source: Any = None, *, generate: Mapping[str, Any] | None = None,
                       name: str | None = None) -> Op[Board]:
+        """A new board from a file path, a dict (either format) or an Instance, or ``generate={...}`` parameters."""
         r = yield _board_body(source, generate, name)
         return _build(Board, r.json())
 
     def _board(self, board_id: int, format: str = "native") -> Op[Board]:
+        """One board with its ``instance`` document (``format`` native or reference)."""
         r = yield _Request("GET", f"/api/boards/{int(board_id)}", params={"format": format})
         return _build(Board, r.json())
 
     def _boards(self, offset: int = 0, limit: int = 50) -> Op[Page]:
+        """One page of boards, oldest first."""
         r = yield _Request("GET", "/api/boards", params={"offset": offset, "limit": limit})
         body = r.json()
         return Page([_build(Board, b) for b in body["items"]], body["total"], body["offset"], body["limit"],
                     body.get("next"))
 
     def _delete_board(self, board_id: int) -> Op[None]:
+        """Delete a board and its jobs (role admin)."""
         yield _Request("DELETE", f"/api/boards/{int(board_id)}", ok=(204,))
         return None
 
     def _simulate(self, board_id: int, moves: str, mode: str = "step", tiles: Sequence | None = None) -> Op[Frames]:
+        """Play ``moves`` (``mode`` step or tilt) on a board, from ``tiles`` if given; every frame."""
         body: dict = {"moves": moves, "mode": mode}
         if tiles is not None:
             body["tiles"] = [list(c) for c in tiles]
@@ -279,6 +286,7 @@ class _Calls:
     def _submit(self, board_id: int, planner: str | None = None, timeout_s: float | None = None,
                 options: Mapping[str, Any] | None = None, tiles: Sequence | None = None,
                 max_nodes: int | None = None) -> Op[Job]:
+        """Submit a solve job (202); the job as queued."""
         body: dict = {"board_id": int(board_id)}
         for key, value in (("planner", planner), ("timeout_s", timeout_s), ("max_nodes", max_nodes)):
             if value is not None:
@@ -291,11 +299,13 @@ class _Calls:
         return _build(Job, r.json())
 
     def _job(self, job_id: int) -> Op[Job]:
+        """A job: status, live progress, result summary."""
         r = yield _Request("GET", f"/api/jobs/{int(job_id)}")
         return _build(Job, r.json())
 
     def _jobs(self, board_id: int | None = None, status: str | Sequence[str] | None = None, offset: int = 0,
               limit: int = 50) -> Op[Page]:
+        """One page of jobs, filtered by board and one or more statuses."""
         params: dict = {"offset": offset, "limit": limit}
         if board_id is not None:
             params["board_id"] = int(board_id)
@@ -307,10 +317,12 @@ class _Calls:
                     body.get("next"))
 
     def _cancel(self, job_id: int) -> Op[Job]:
+        """Cancel a queued or running job; the job after the request."""
         r = yield _Request("POST", f"/api/jobs/{int(job_id)}/cancel", ok=(200, 202))
         return _build(Job, r.json())
 
     def _solution(self, job_id: int) -> Op[Solution]:
+        """The verified plan of a solved job (409 as ServiceError otherwise)."""
         r = yield _Request("GET", f"/api/jobs/{int(job_id)}/solution")
         return _build(Solution, r.json())
 
