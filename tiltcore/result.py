@@ -96,11 +96,6 @@ class Result:
         d["seconds"] = round(d["seconds"], 4)
         return finite(d)
 
-    @classmethod
-    def ended(cls, status: Status, reason: str, **fields: Any) -> "Result":
-        """A result for a run that produced none of its own (killed, crashed, cancelled)."""
-        return cls(Status(status), reason=reason, **fields)
-
 
 def finite(value: Any) -> Any:
     """``value`` with every non-finite float replaced by None (JSON has no inf or nan)."""

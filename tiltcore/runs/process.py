@@ -95,7 +95,7 @@ class RunOutcome:
     @classmethod
     def ended(cls, status: Status, reason: str, **fields: Any) -> "RunOutcome":
         """An outcome for a run that never reported a result of its own."""
-        return cls(Status(status), Result.ended(status, reason).to_dict(), reason, **fields)
+        return cls(Status(status), _ended(status, reason), reason, **fields)
 
     def process(self) -> dict:
         """What is known of the run's process, for a job's stored result."""
@@ -113,7 +113,7 @@ class _Exit:
 
 def _ended(status: Status, reason: str, **fields: Any) -> dict:
     """The result dict of a run that produced none of its own."""
-    return Result.ended(status, reason, **fields).to_dict()
+    return Result(Status(status), reason=reason, **fields).to_dict()
 
 
 def load_average() -> float | None:
