@@ -17,7 +17,7 @@ import pytest
 from naive import NaiveSim
 
 from tiltcore import formats, planners
-from tiltcore.model import Board, GlueRules, Instance, InstanceError, Tile, is_connected
+from tiltcore.model import Board, GlueRules, Instance, InstanceError, Tile
 from tiltcore.sim import verify
 
 

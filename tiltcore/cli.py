@@ -16,7 +16,7 @@ from typing import Sequence
 from . import formats
 from .formats import FormatError
 from .model import Instance, InstanceError
-from .sim import MoveError, Simulator, parse_moves, replay
+from .sim import MoveError, Simulator, parse_moves
 
 EXIT_BAD_INPUT = 2
 

@@ -14,7 +14,7 @@ from tiltcore import formats, generate
 from tiltcore.formats import FormatError
 from tiltcore.model import Instance, InstanceError
 from tiltcore.moves import Move, TooLong, expand, replay as replay_moves, to_string
-from tiltcore.sim import MoveError, parse_moves, replay
+from tiltcore.sim import MoveError
 
 from .. import schemas
 from ..errors import ApiError, field_name, not_found

@@ -548,7 +548,7 @@ def launcher_main(argv: list[str]) -> None:
         os.nice(nice)  # forking and every run it forks yield to the owner
     import importlib
 
-    from .. import planners  # imported once, inherited by every run
+    from .. import planners  # noqa: F401  (imported once, inherited by every run)
 
     seconds = 0.0
     if warm:  # before the plugins, which may be anything
