@@ -246,10 +246,12 @@ class Builder:
 
         # one tiling may not take all the time: others may be easier
         left = limits.remaining()
-        until = time.monotonic() + (max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0)
+        # counted in CPU seconds, so a busy machine does not cut a tiling
+        # short that would be built in the same work on an idle one
+        until = time.process_time() + (max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0)
 
         def extend(mask: int, placed: list[int], state: np.ndarray, moves: str) -> str | None:
-            if time.monotonic() > until:
+            if time.process_time() > until:
                 self.stats.capped += 1
                 return None
             if len(placed) == n:
