@@ -101,8 +101,9 @@ class Builder:
         self.scratch = a.scratch()
         self.memo: dict = {}
         self.stats = Stats()
-        #: Without a seed, let one step grow S at any of several cells.
-        self.multi = True
+        #: Without a seed, let one step grow S at any of several cells
+        #: (option step_multi; off, each step adds one given cell, as in the paper).
+        self.multi = False
 
     # -- per-instance tables -----------------------------------------------------------------
     def _area(self) -> None:
@@ -529,7 +530,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         step_nodes=int(options.get("step_nodes", STEP_NODES)), max_mb=limits.max_mb,
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
-    builder.multi = bool(options.get("step_multi", True))
+    builder.multi = bool(options.get("step_multi", False))
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)
     return result

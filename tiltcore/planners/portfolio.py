@@ -26,6 +26,8 @@ NOMINAL = 60.0
 #: planning time, and at least SHORTEN_MIN seconds (within its share).
 SHORTEN_FACTOR = 3.0
 SHORTEN_MIN = 0.5
+#: Plans of at least this many steps are the ones that cap applies to.
+LONG_PLAN = 500
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:
@@ -39,17 +41,17 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if seeds > 1:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not. Steps that add one given cell and steps
-    # that may add any next cell each solve p3 instances the other does
-    # not (maze_20_120_0_5 and cave_25_80_0_3); mmp solves some large
+    # in 10 s that mmpt did not. Steps that add one given cell (shorter
+    # plans on p1) and steps that may add any next cell each solve p3
+    # instances the other does not (maze_20_120_0_5 and cave_25_80_0_3); mmp solves some large
     # boards where mmpt's pull towards the target area crowds the tiles
     # (p2's cave_10_120_3_3 and cave_13_120_5_5); ggd stays last as the
     # complete search
-    return [("mmpt", 0.4), ("mmpt:single", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
+    return [("mmpt", 0.4), ("mmpt:multi", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
-VARIANTS = {"single": {"step_multi": False}}
+VARIANTS = {"multi": {"step_multi": True}}
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
@@ -81,10 +83,11 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
         if result.status == "solved" and verify(instance, result.moves):
             out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
                          extra={"used": name, "tried": tried})
-            # shortening may not turn a fast answer into a slow one: it gets
-            # a few times the planning time (at least SHORTEN_MIN seconds)
-            maybe_shorten(instance, out, limits, options, default=True,
-                          cap=max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()))
+            # shortening a long plan may not turn a fast answer into a slow
+            # one: it gets a few times the planning time (at least
+            # SHORTEN_MIN seconds); shorter plans keep their whole share
+            cap = max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()) if len(out.moves) >= LONG_PLAN else None
+            maybe_shorten(instance, out, limits, options, default=True, cap=cap)
             return out
         if result.status == "infeasible":
             return Result("infeasible", nodes=nodes, peak_mb=peak, reason=result.reason,
