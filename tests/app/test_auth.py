@@ -211,7 +211,8 @@ def test_tilt_serve_opens_when_told_to(tmp_path: Path) -> None:
                     break
             except httpx.HTTPError:
                 pass
-            assert time.monotonic() < end, "tilt serve did not come up"
+            if time.monotonic() > end:
+                pytest.fail("tilt serve did not come up")
             time.sleep(0.2)
     finally:
         proc.terminate()
@@ -258,7 +259,8 @@ def test_access_log_of_a_live_service_has_no_tokens(tmp_path: Path) -> None:
                     break
             except httpx.HTTPError:
                 pass
-            assert time.monotonic() < end, "tilt serve did not come up"
+            if time.monotonic() > end:
+                pytest.fail("tilt serve did not come up")
             time.sleep(0.2)
         assert httpx.get(f"{url}/api/boards", headers=bearer(READ)).status_code == 200
         assert httpx.get(f"{url}/api/boards").status_code == 401
@@ -321,7 +323,8 @@ def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: P
     try:
         end = time.monotonic() + 60
         while not server.started:
-            assert thread.is_alive() and time.monotonic() < end, "the service did not start"
+            if not thread.is_alive() or time.monotonic() > end:
+                pytest.fail("the service did not start")
             time.sleep(0.05)
         viewer = app.state.ctx.links.viewer
         assert viewer is not None and viewer.port is not None
@@ -433,7 +436,8 @@ def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: P
     try:
         end = time.monotonic() + 60
         while not server.started:
-            assert thread.is_alive() and time.monotonic() < end, "the service did not start"
+            if not thread.is_alive() or time.monotonic() > end:
+                pytest.fail("the service did not start")
             time.sleep(0.05)
         viewer = app.state.ctx.links.viewer
         bid = httpx.post(f"{url}/api/boards", json=tiny_doc(), headers=bearer(WRITE)).json()["id"]

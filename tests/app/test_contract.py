@@ -60,7 +60,8 @@ class _Uvicorn(threading.Thread):
         self.start()
         end = time.monotonic() + 60
         while not self.server.started:
-            assert self.is_alive() and time.monotonic() < end, "uvicorn did not start"
+            if not self.is_alive() or time.monotonic() > end:
+                pytest.fail("uvicorn did not start")
             time.sleep(0.05)
         return self
 

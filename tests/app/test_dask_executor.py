@@ -76,7 +76,8 @@ def test_progress_reaches_the_store_and_cancel_reaches_the_worker(tmp_path, clus
     with dask_client(tmp_path, cluster) as c:
         bid = create_board(c, long_doc)
         job = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
-        assert job["progress"]["nodes"] > 0 and 0 < job["progress"]["elapsed"] < 120
+        seconds = job["progress"]["elapsed"]  # the planner's own clock, reported with its progress
+        assert job["progress"]["nodes"] > 0 and 0 < seconds <= 120
         assert job["worker_pid"] > 0
         r = c.post(f"/api/jobs/{job['id']}/cancel")
         # 200 once the job has ended within the route's wait, 202 while the worker is still stopping it

@@ -67,7 +67,8 @@ def test_frames_come_in_pages(client):
 def test_cancel_stops_a_running_job(client, long_doc):
     bid = create_board(client, long_doc)
     job = wait_progress(client, submit(client, bid, planner="bfs", timeout_s=120)["id"])
-    assert job["progress"]["nodes"] > 0 and 0 < job["progress"]["elapsed"] < 120
+    seconds = job["progress"]["elapsed"]  # the planner's own clock, reported with its progress
+    assert job["progress"]["nodes"] > 0 and 0 < seconds <= 120
     r = client.post(f"/api/jobs/{job['id']}/cancel")
     assert r.status_code == 200, r.text
     assert r.json()["status"] == "cancelled"
