@@ -10,7 +10,6 @@ frame whatever the number of tiles.
 
 from __future__ import annotations
 
-import colorsys
 import html
 from dataclasses import dataclass
 
@@ -18,38 +17,13 @@ import numpy as np
 import viser
 
 from tiltcore.model import Instance
+from tiltcore.render import (BOND, EDGE, GLUE_PALETTE, GRID, HALO, HALO_FROM, SEED, TARGET_FILL, TARGET_LINE,
+                             TILE_PALETTE, WALL, FLOOR, palette_color)
 from tiltcore.sim import Frame
 
-# -- colours -------------------------------------------------------------------
+# -- colours: the renderer's, so pictures and the scene agree ---------------------
 
-WALL = (52, 58, 68)
-FLOOR = (247, 246, 240)
-GRID = (221, 221, 214)
-TARGET_FILL = (250, 222, 236)
-TARGET_LINE = (214, 0, 110)
-BOND = (28, 28, 28)
-SEED = (18, 18, 18)
 SINGLE = (196, 200, 206)
-
-#: Saturated colours for glue labels (the marks on tile edges).
-GLUE_PALETTE = [
-    (230, 25, 75), (0, 130, 200), (60, 180, 75), (245, 130, 48), (145, 30, 180),
-    (0, 170, 170), (240, 50, 230), (150, 110, 40), (128, 128, 0), (0, 0, 128),
-]
-#: Softer colours for tiles (by glue type or by polyomino).
-TILE_PALETTE = [
-    (255, 214, 102), (128, 200, 230), (170, 220, 130), (250, 160, 150), (196, 170, 230),
-    (120, 215, 200), (250, 190, 120), (230, 170, 210), (210, 210, 120), (150, 175, 230),
-]
-
-
-def palette_color(palette: list[tuple[int, int, int]], i: int) -> tuple[int, int, int]:
-    """The ``i``-th colour: the palette first, then evenly spread hues."""
-    if i < len(palette):
-        return palette[i]
-    h = (i * 0.618033988749895) % 1.0
-    r, g, b = colorsys.hsv_to_rgb(h, 0.45, 0.95)
-    return (int(r * 255), int(g * 255), int(b * 255))
 
 
 def hex_color(rgb: tuple[int, int, int]) -> str:
@@ -166,9 +140,6 @@ def target_outline(instance: Instance) -> np.ndarray:
 
 TILE_SIZE = 0.86
 EDGE_SIZE = 0.96
-EDGE = (70, 74, 82)
-HALO = (235, 120, 30)
-HALO_FROM = 48  # boards at least this wide get a ring around every tile, to find them at a glance
 # Edge order N, E, S, W; world offsets of a glue mark and its size (x, y, z).
 _MARK_OFFSET = {0: (0.0, 0.32), 1: (0.32, 0.0), 2: (0.0, -0.32), 3: (-0.32, 0.0)}
 _MARK_SCALE = {0: (0.56, 0.12, 0.03), 1: (0.12, 0.56, 0.03), 2: (0.56, 0.12, 0.03), 3: (0.12, 0.56, 0.03)}
