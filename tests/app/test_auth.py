@@ -198,22 +198,27 @@ def test_tilt_serve_refuses_an_open_door(tmp_path: Path) -> None:
     assert len(lines) == 1 and "TILT_API_TOKENS" in lines[0] and "TILT_ALLOW_OPEN=1" in lines[0], err
 
 
+def _wait_up(proc: subprocess.Popen, url: str, seconds: float = 120.0) -> None:
+    """Wait until the ``tilt serve`` in ``proc`` answers its health route at ``url``."""
+    end = time.monotonic() + seconds
+    while True:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            if httpx.get(f"{url}/api/health", timeout=2).status_code in (200, 503):
+                return
+        except httpx.HTTPError:
+            pass
+        if time.monotonic() > end:
+            pytest.fail("tilt serve did not come up")
+        time.sleep(0.2)
+
+
 @pytest.mark.slow
 def test_tilt_serve_opens_when_told_to(tmp_path: Path) -> None:
     port = free_port()
     proc = _serve(tmp_path, TILT_HOST="0.0.0.0", TILT_PORT=str(port), TILT_ALLOW_OPEN="1")
     try:
-        end = time.monotonic() + 120
-        while True:
-            assert proc.poll() is None, proc.communicate()
-            try:
-                if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=2).status_code in (200, 503):
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > end:
-                pytest.fail("tilt serve did not come up")
-            time.sleep(0.2)
+        _wait_up(proc, f"http://127.0.0.1:{port}")
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
@@ -251,17 +256,7 @@ def test_access_log_of_a_live_service_has_no_tokens(tmp_path: Path) -> None:
                   TILT_ACCESS_LOG="1")
     url = f"http://127.0.0.1:{port}"
     try:
-        end = time.monotonic() + 120
-        while True:
-            assert proc.poll() is None, proc.communicate()
-            try:
-                if httpx.get(f"{url}/api/health", timeout=2).status_code in (200, 503):
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > end:
-                pytest.fail("tilt serve did not come up")
-            time.sleep(0.2)
+        _wait_up(proc, url)
         assert httpx.get(f"{url}/api/boards", headers=bearer(READ)).status_code == 200
         assert httpx.get(f"{url}/api/boards").status_code == 401
         assert httpx.get(f"{url}/viewer?token={ADMIN}").status_code in (303, 200, 404, 503)

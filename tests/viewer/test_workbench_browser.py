@@ -150,8 +150,9 @@ def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
     wait_for(lambda: not cmp.active and s.scene is not None, 15, "the board back")
 
 
-def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
-    board = service.board(domino_doc("to edit"))
+def open_editor(service, tabs, name: str):
+    """A new domino board opened in a tab, in edit mode, the camera settled: (board, page, session, editor)."""
+    board = service.board(domino_doc(name))
     page, s = tabs.open_ok(board["viewer_url"])
     open_folder(page, "Edit board")
     button(page, "Edit board").click()
@@ -159,6 +160,11 @@ def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
     wait_for(lambda: ed.active, 10, "the editor")
     close_notices(page)
     page.wait_for_timeout(800)  # the camera settles on the draft
+    return board, page, s, ed
+
+
+def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
+    board, page, s, ed = open_editor(service, tabs, "to edit")
     assert not ed.draft.is_wall(4, 2)
     page.mouse.click(*floor_pixel(s, 4, 2))  # the Wall tool paints (4, 2)
     wait_for(lambda: ed.draft.is_wall(4, 2), 15, "the wall painted")
@@ -187,14 +193,7 @@ def test_edit_a_board_and_save_it_as_a_new_one(service, tabs):
 
 
 def test_a_shift_drag_paints_a_rectangle_problems_block_saving_and_undo_takes_it_back(service, tabs):
-    board = service.board(domino_doc("drag"))
-    page, s = tabs.open_ok(board["viewer_url"])
-    open_folder(page, "Edit board")
-    button(page, "Edit board").click()
-    ed = s.workbench.editor
-    wait_for(lambda: ed.active, 10, "the editor")
-    close_notices(page)
-    page.wait_for_timeout(800)
+    board, page, s, ed = open_editor(service, tabs, "drag")
     # Walls over (1, 3)..(3, 3): the third tile stands on (1, 3), so it ends up on a wall.
     page.keyboard.down("Shift")
     page.mouse.move(*floor_pixel(s, 1, 3))

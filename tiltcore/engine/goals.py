@@ -206,13 +206,13 @@ def needs_row(hmode, d_area, thresh, x):
     return True
 
 
-@njit(cache=True, inline="always")
-def tile_h(t, x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw):
-    """The step heuristic for the tile at cell ``t`` and destination ``x`` (h_MMP, h_MMPT, h_DFP).
+#: What :func:`rowless_h` answers when the value needs a distance row.
+NEEDS_ROW = np.int64(-1)
 
-    ``row`` is the row of ``dmaps`` with distances from ``x`` (see needs_row).
-    Plain arrays only: this runs for every candidate tile of every node.
-    """
+
+@njit(cache=True, inline="always")
+def rowless_h(t, x, hmode, dfp, d_area, thresh, weight):
+    """The step heuristic where it needs no distance row (h_DFP, h_MMPT away from the target area), else NEEDS_ROW."""
     if hmode == DFP:
         d = dfp[t]
         if d < 0:
@@ -229,6 +229,19 @@ def tile_h(t, x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw):
             if v >= H_SOFT_CAP:
                 v = H_SOFT_CAP + min(np.int64(far), 2000)
             return v
+    return NEEDS_ROW
+
+
+@njit(cache=True, inline="always")
+def tile_h(t, x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw):
+    """The step heuristic for the tile at cell ``t`` and destination ``x`` (h_MMP, h_MMPT, h_DFP).
+
+    ``row`` is the row of ``dmaps`` with distances from ``x`` (see needs_row).
+    Plain arrays only: this runs for every candidate tile of every node.
+    """
+    v = rowless_h(t, x, hmode, dfp, d_area, thresh, weight)
+    if v != NEEDS_ROW:
+        return v
     d = dmaps[row, t]
     if d < 0:
         return INF
@@ -243,22 +256,9 @@ def tile_bound(t, x, hmode, dfp, d_area, thresh, weight, pw):
     area, unreachable cells); otherwise the taxicab distance, which h_MMP
     never goes below (a shortest path is at least that long).
     """
-    if hmode == DFP:
-        d = dfp[t]
-        if d < 0:
-            return INF
-        return np.int64(d)
-    if hmode == MMPT:
-        da_t = d_area[t]
-        da_x = d_area[x]
-        if da_t < 0 or da_x < 0:
-            return INF
-        far = max(da_t, da_x)
-        if far > thresh:
-            v = np.int64(weight) * far
-            if v >= H_SOFT_CAP:
-                v = H_SOFT_CAP + min(np.int64(far), 2000)
-            return v
+    v = rowless_h(t, x, hmode, dfp, d_area, thresh, weight)
+    if v != NEEDS_ROW:
+        return v
     return np.int64(abs(t % pw - x % pw) + abs(t // pw - x // pw))
 
 
