@@ -66,15 +66,29 @@ def test_add_example_boards_on_an_empty_service(service, tabs):
     wait_for(lambda: not add.is_visible(), 10, "the button to go once boards exist")
 
 
+def type_number(page, label: str, value: int, read) -> None:
+    """Type ``value`` into a number field and wait until Python holds it.
+
+    Typing into a field the page has only just drawn can be lost before its
+    handler is bound, so the value is typed again (at most three times).
+    """
+    for _ in range(3):
+        control(page, label).fill(str(value))
+        control(page, label).press("Enter")
+        try:
+            wait_for(lambda: read() == value, 10, f"{label} = {value}")
+            return
+        except AssertionError:
+            continue
+    raise AssertionError(f"{label}: the value {value} never reached the session")
+
+
 def test_new_board_from_the_panel_appears_in_the_api(service, tabs):
     page, s = tabs.open_ok(f"{service.url}/viewer")
     before = {b["id"] for b in service.http.get("/boards", params={"limit": 500}).json()["items"]}
     pick(page, "Board type", "maze")
-    control(page, "Size").fill("24")
-    control(page, "Random seed").fill("11")
-    control(page, "Random seed").press("Enter")
-    wait_for(lambda: s.workbench.new_board.parameters()["size"] == 24 and
-             s.workbench.new_board.parameters()["seed"] == 11, 10, "the parameters typed in")
+    type_number(page, "Size", 24, lambda: s.workbench.new_board.parameters()["size"])
+    type_number(page, "Random seed", 11, lambda: s.workbench.new_board.parameters()["seed"])
     button(page, "New board").click()
     wait_for(lambda: s.board_id is not None and int(s.board_id) not in before, 60, "the new board opened")
     boards = {b["id"]: b for b in service.http.get("/boards", params={"limit": 500}).json()["items"]}
