@@ -70,21 +70,25 @@ def test_table_finds_exactly_what_was_stored(rows: list[tuple[int, int]]) -> Non
     states = np.array(rows, dtype=np.uint16)
     kind = np.zeros(2, np.int64)
     zobrist = np.random.default_rng(1).integers(-(2**63), 2**63 - 1, size=(1, 64), dtype=np.int64)
-    table = np.zeros(1024, np.int64)
+    table = np.zeros(512, np.uint32)
+    bits = store.table_bits(table)
+    assert bits == 9
     for node, row in enumerate(states):
         h = kernels.zobrist_hash(row, kind, zobrist)
-        slot, found = store.table_find(table, states, row, h)
+        slot, found = store.table_find(table, bits, states, row, h)
         assert found == -1 or np.array_equal(states[found], row)
         if found == -1:
-            table[slot] = store.slot_value(h, node)
+            table[slot] = store.slot_value(h, node, bits)
     for node, row in enumerate(states):
-        _, found = store.table_find(table, states, row, kernels.zobrist_hash(row, kind, zobrist))
-        assert found >= 0 and np.array_equal(states[found], row)
-    bigger = np.zeros(4096, np.int64)
-    store.table_rebuild(bigger, table)
-    for row in states:
-        _, found = store.table_find(bigger, states, row, kernels.zobrist_hash(row, kind, zobrist))
-        assert found >= 0
+        _, found = store.table_find(table, bits, states, row, kernels.zobrist_hash(row, kind, zobrist))
+        assert found == node
+    bigger = np.zeros(4096, np.uint32)
+    store.table_fill(bigger, states, kind, zobrist, 0, len(states))
+    for node, row in enumerate(states):
+        _, found = store.table_find(bigger, 12, states, row, kernels.zobrist_hash(row, kind, zobrist))
+        assert found == node
+    absent = np.array([51, 51], np.uint16)  # outside the drawn range: never stored
+    assert store.table_find(bigger, 12, states, absent, kernels.zobrist_hash(absent, kind, zobrist))[1] == -1
 
 
 def test_translation_distance_counts_slides_around_walls() -> None:
@@ -195,7 +199,7 @@ def test_tiling_table_lists_every_bonded_tiling() -> None:
 
 
 def test_moving_the_table_a_slice_at_a_time_loses_no_state(instances_dir, monkeypatch) -> None:
-    """Growing the table in slices between chunks keeps every stored state findable."""
+    """Growing the table a range of nodes at a time between chunks keeps every stored state findable."""
     from tiltcore import formats
     from tiltcore.engine import search as search_module
     from tiltcore.planners.base import Limits
@@ -203,20 +207,21 @@ def test_moving_the_table_a_slice_at_a_time_loses_no_state(instances_dir, monkey
     inst = formats.load(instances_dir / "p1" / "maze_5_30_0_2_notfixed_1.json")
     a = compile_instance(inst)
     runs = []
-    for slots in (1 << 12, 1 << 30):
-        monkeypatch.setattr(search_module, "MOVE_SLOTS", slots)
+    for count in (1 << 12, 1 << 30):
+        monkeypatch.setattr(search_module, "MOVE_SLOTS", count)
         s = Search(a, "bfs")
         out = s.run(Limits(max_nodes=300_000))
         runs.append((out.nodes, s.D.states[: out.nodes].copy()))
-        for table in (s.D.table,) + ((s.D.next_table,) if s.D.next_table.shape[0] > 1 else ()):
-            if table is s.D.next_table:
-                s._move_table(s.D.table.shape[0])
-                table = s.D.table
+        moving = s.D.next_table.shape[0] > 1
+        tables = [(s.D.table, out.nodes)] + ([(s.D.next_table, int(s.sc[search_module.MOVED]))] if moving else [])
+        for table, held in tables:
+            bits = store.table_bits(table)
             for node in range(0, out.nodes, 97):
                 row = s.D.states[node]
-                _, found = store.table_find(table, s.D.states, row, kernels.zobrist_hash(row, s.P.kind, s.P.zobrist))
-                assert found == node
+                _, found = store.table_find(table, bits, s.D.states, row, kernels.zobrist_hash(row, s.P.kind, s.P.zobrist))
+                assert found == (node if node < held else -1)
     # Chunks are sized by time, so the two runs stop at different counts past the budget; up to the
     # shorter one they store the same states in the same order.
     n = min(runs[0][0], runs[1][0])
     assert n >= 300_000 and np.array_equal(runs[0][1][:n], runs[1][1][:n])
+

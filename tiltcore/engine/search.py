@@ -29,8 +29,10 @@ from .goals import (
 )
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
-from .kernels import assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash
-from .store import heap_pop, heap_push, slot_value, table_find, table_move, table_put, table_rebuild
+from .kernels import (
+    assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash,
+)
+from .store import LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find
 
 if TYPE_CHECKING:  # the planners hand in their Limits; the engine only calls it
     from ..planners.base import Limits
@@ -41,7 +43,7 @@ CONTINUE, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 OPEN, CLOSED, TERMINAL = 0, 1, 2
 # scalar slots
 NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED = range(9)
-#: Slots of the old table moved into the next one per pause between chunks.
+#: Nodes put into the next table per pause between chunks while the table grows.
 MOVE_SLOTS = 1 << 18
 
 Problem = namedtuple(
@@ -52,7 +54,7 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big",
+    "masks big kids raw kid_hash kid_dir",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
@@ -130,9 +132,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
-    blocked_poly, stack, sizes, child = W.blocked_poly, W.stack, W.sizes, W.child
+    blocked_poly, stack, sizes = W.blocked_poly, W.stack, W.sizes
+    kids, raw, kid_hash, kid_dir = W.kids, W.raw, W.kid_hash, W.kid_dir
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
-    next_table = D.next_table
+    bits = table_bits(table)
+    low = (np.int64(1) << bits) - 1
     # the arrays gd_value takes besides those above
     target_cells, dist_x, slide_dist, bit_of = P.target_cells, P.dist_x, P.slide_dist, P.bit_of
     dbuf, psize, pstart, pcells, rel, queue, seen, masks, big = (
@@ -197,12 +201,30 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             sc[NODES] = n
             return FOUND
         g = gs[node] + 1 if mode == ASTAR else 0
+        # All children first, so the table slots they need load side by side.
+        nk = 0
         for d in range(4):
-            if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
+            out = raw[nk]
+            if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
                 continue
+            child = kids[nk]
+            child[:] = out
             canonicalize(child, group_start)
             hsh = zobrist_hash(child, kind, zobrist)
-            slot, existing = table_find(table, states, child, hsh)
+            kid_hash[nk] = hsh
+            kid_dir[nk] = d
+            prefetch(table, home(hsh, bits))
+            nk += 1
+        for k in range(nk):  # and the states of their first candidates in the table
+            hsh = kid_hash[k]
+            v = np.int64(table[home(hsh, bits)])
+            if v != 0 and (v & ~low) == (hsh & LOW & ~low):
+                prefetch(states[(v & low) - 1], 0)
+        for k in range(nk):
+            child = kids[k]
+            hsh = kid_hash[k]
+            d = kid_dir[k]
+            slot, existing = table_find(table, bits, states, child, hsh)
             if existing >= 0:
                 if mode == ASTAR and flag[existing] != CLOSED and g < gs[existing]:
                     gs[existing] = g
@@ -249,9 +271,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 hs[n] = hv
             if mode != BFS:
                 flag[n] = TERMINAL if term else OPEN
-            table[slot] = slot_value(hsh, n)
-            if slot < sc[MOVED]:  # the table is being moved and this slot already was
-                table_put(next_table, table[slot])
+            table[slot] = slot_value(hsh, n, bits)
             if hv < sc[BEST_H]:
                 sc[BEST_H] = hv
                 sc[BEST_NODE] = n
@@ -357,6 +377,7 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
+        np.zeros((4, a.n), a.dtype), np.zeros((4, a.n), a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
     )
 
 
@@ -409,8 +430,8 @@ class Search:
         self.D = Data(
             np.zeros((cap, a.n), a.dtype), np.zeros(cap, np.int32), np.zeros(cap, np.int8),
             np.zeros(cap if astar else 1, np.int32), np.zeros(cap if astar else 1, np.int32),
-            np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.int64), np.zeros(cap if heap else 8, np.int64),
-            np.zeros(1, np.int64),
+            np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.uint32), np.zeros(cap if heap else 8, np.int64),
+            np.zeros(1, np.uint32),
         )
         self.sc = np.zeros(9, dtype=np.int64)
         self.reset(start)
@@ -419,7 +440,7 @@ class Search:
         """Forget every node and start again from ``start`` (the arrays are kept)."""
         if goal is not None:
             self.G = goal
-        self.D = self.D._replace(next_table=np.zeros(1, np.int64))
+        self.D = self.D._replace(next_table=np.zeros(1, np.uint32))
         self.D.table[:] = 0
         self.sc[:] = 0
         self.sc[GOAL] = -1
@@ -453,7 +474,7 @@ class Search:
             grow["heap"] = _more(D.heap.shape[0])
         moving = D.next_table.shape[0] > 1
         table = D.table.shape[0] * 2 if 10 * (n + 4) > 7 * D.table.shape[0] else 0
-        fresh = 8 * table if table and not moving else 0
+        fresh = D.table.itemsize * table if table and not moving else 0
         extra = (sum(_row_bytes(getattr(D, k)) * (cap - getattr(D, k).shape[0]) for k, cap in grow.items()) + fresh) / 2**20
         if self.megabytes() + extra >= limits.max_mb:
             return "budget"  # growing would pass the memory budget
@@ -463,34 +484,40 @@ class Search:
         for name, cap in grow.items():
             _enlarge(getattr(D, name), cap)
         if table and moving:
-            self._move_table(D.table.shape[0])  # the move did not keep up: finish it now
+            self._move_table(n)  # the move did not keep up: finish it now
         elif table:
-            new_table = np.zeros(table, np.int64)
-            table_rebuild(new_table, D.table)
-            self.D = D._replace(table=new_table)
+            self.D = D._replace(table=self._filled(table, n))
         return None
 
-    def _move_table(self, slots: int, limits: "Limits | None" = None) -> None:
-        """Move the table into one twice its size, ``slots`` old slots at a time.
+    def _filled(self, slots: int, nodes: int) -> np.ndarray:
+        """A table of ``slots`` slots holding nodes ``0..nodes-1``."""
+        table = np.zeros(slots, self.D.table.dtype)
+        table_fill(table, self.D.states, self.P.kind, self.P.zobrist, 0, nodes)
+        return table
 
-        Between chunks the loop keeps using the old table; what it inserts in
-        slots already moved it also puts in the new one (search_chunk). The
-        move starts at half load, well before the old table must grow, so
-        no pause between chunks handles more than ``slots`` slots.
+    def _move_table(self, count: int, limits: "Limits | None" = None) -> None:
+        """Fill a table twice the size, ``count`` nodes at a time, in node order.
+
+        Between chunks the loop keeps using the old table, which holds every
+        node; nodes stored meanwhile come later in node order, so the move
+        ends when it has caught up with the node count, at a pause. It starts
+        at half load and moves far more nodes per pause than a chunk stores,
+        so it is done before the old table must grow.
         """
         D = self.D
         if D.next_table.shape[0] == 1:
             size = D.table.shape[0] * 2
-            if limits is not None and self.megabytes() + 8 * size / 2**20 >= limits.max_mb:
+            if limits is not None and self.megabytes() + D.table.itemsize * size / 2**20 >= limits.max_mb:
                 return  # no room now; a growth will say budget in time
-            D = D._replace(next_table=np.zeros(size, np.int64))
+            D = D._replace(next_table=np.zeros(size, D.table.dtype))
             self.sc[MOVED] = 0
+        n = int(self.sc[NODES])
         lo = int(self.sc[MOVED])
-        hi = min(lo + slots, D.table.shape[0])
-        table_move(D.next_table, D.table, lo, hi)
+        hi = min(lo + count, n)
+        table_fill(D.next_table, D.states, self.P.kind, self.P.zobrist, lo, hi)
         self.sc[MOVED] = hi
-        if hi == D.table.shape[0]:
-            D = D._replace(table=D.next_table, next_table=np.zeros(1, np.int64))
+        if hi == n:
+            D = D._replace(table=D.next_table, next_table=np.zeros(1, D.table.dtype))
             self.sc[MOVED] = 0
         self.D = D
 
@@ -502,8 +529,9 @@ class Search:
         D.h[0] = h
         D.flag[0] = TERMINAL if terminal else OPEN
         hsh = zobrist_hash(self.root, self.P.kind, self.P.zobrist)
-        slot, _ = table_find(D.table, D.states[:0], self.root, hsh)
-        D.table[slot] = slot_value(hsh, 0)
+        bits = table_bits(D.table)
+        slot, _ = table_find(D.table, bits, D.states[:0], self.root, hsh)
+        D.table[slot] = slot_value(hsh, 0, bits)
         self.sc[NODES] = 1
         self.sc[BEST_H] = h
         self.sc[BEST_NODE] = 0
@@ -577,7 +605,7 @@ class Search:
     def reserve(self, nodes: int) -> None:
         """Grow the node arrays, heap and table so ``nodes`` nodes fit without a GROW."""
         if self.D.next_table.shape[0] > 1:
-            self._move_table(self.D.table.shape[0])
+            self._move_table(int(self.sc[NODES]))
         D = self.D
         cap = D.states.shape[0]
         while cap < nodes + 4:
@@ -591,9 +619,7 @@ class Search:
                 if arr.shape[0] > 1 and not (name == "heap" and self.mode == BFS):
                     _enlarge(arr, cap)
         if table > D.table.shape[0]:
-            new_table = np.zeros(table, np.int64)
-            table_rebuild(new_table, D.table)
-            self.D = D._replace(table=new_table)
+            self.D = D._replace(table=self._filled(table, int(self.sc[NODES])))
 
     def frontier(self) -> int:
         if self.mode == BFS:
