@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -119,8 +120,8 @@ def test_stored_node_costs_are_compact(instances_dir) -> None:
 
     inst = formats.load(instances_dir / "p1" / "maze_6_40_3_2_fixed_1.json")
     s = Search(compile_instance(inst), "bfs")
-    s.run(Limits(timeout=30, max_nodes=200_000))
-    assert s.bytes_per_node() < 100
+    out = s.run(Limits(max_nodes=200_000))  # no deadline: the first run may compile the kernels
+    assert out.nodes >= 200_000 and s.bytes_per_node() < 64
 
 
 def test_reach_maps_agree_with_a_translation_search(instances_dir) -> None:
@@ -225,3 +226,22 @@ def test_moving_the_table_a_slice_at_a_time_loses_no_state(instances_dir, monkey
     n = min(runs[0][0], runs[1][0])
     assert n >= 300_000 and np.array_equal(runs[0][1][:n], runs[1][1][:n])
 
+
+@pytest.mark.parametrize("name", ["cave_6_20_0_1_notfixed_1.json", "cave_4_20_3_2_notfixed_1.json",
+                                  "cave_3_20_3_3_fixed_1.json", "maze_6_40_0_1_fixed_1.json"])
+def test_bfs_stores_only_states_a_full_evaluation_keeps(instances_dir, name: str) -> None:
+    """bfs skips h_GD for children whose polyominoes are their parent's; evaluated from
+    scratch, none of the states it stored is pruned, so it stores what evaluating every
+    child would (the same states in the same order), and the planners' results stand."""
+    from tiltcore import formats
+    from tiltcore.engine.heuristics import PRUNED
+    from tiltcore.engine.search import evaluate_root
+    from tiltcore.planners.base import Limits
+
+    a = compile_instance(formats.load(instances_dir / "p1" / name))
+    s = Search(a, "bfs")
+    out = s.run(Limits(max_nodes=60_000))
+    assert out.nodes >= 60_000 or out.status == "solved"
+    for node in range(out.nodes):
+        _, h, _, _ = evaluate_root(s.D.states[node], s.P, s.G, s.W, s.C)
+        assert h != PRUNED

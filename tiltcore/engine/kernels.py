@@ -219,3 +219,33 @@ def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group
             if assembled(labels, count, cur, target_mask, target_size, sizes):
                 first = k
     return first
+
+
+@njit(cache=True)
+def new_bond(pos, out, d, labels, kind, stick, offs, occ, blocked_poly):
+    """True if a step may have changed the polyominoes: some moved tile stands
+    next to a tile of another polyomino that its glue sticks to.
+
+    ``out`` is the step of ``pos`` in direction ``d`` (step_positions, whose
+    ``blocked_poly`` marks the polyominoes that stayed), ``occ`` the occupancy
+    of ``pos``. Two tiles that stayed keep their neighbours, and so do two of
+    one polyomino, so every new contact involves a moved tile. With a seed a
+    contact of two single tiles bonds nothing, so True there only means
+    "maybe".
+    """
+    off = offs[d]
+    for i in range(pos.shape[0]):
+        li = labels[i]
+        if blocked_poly[li]:
+            continue
+        ki = kind[i]
+        for e in range(4):
+            q = out[i] + offs[e]
+            j = occ[q - off] - 1  # a moved tile now at q
+            if j < 0 or blocked_poly[labels[j]]:
+                j = occ[q] - 1  # else a tile that stayed at q
+                if j < 0 or not blocked_poly[labels[j]]:
+                    continue
+            if labels[j] != li and stick[e, ki, kind[j]]:
+                return True
+    return False

@@ -30,7 +30,7 @@ from .goals import (
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import (
-    assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, step_positions, zobrist_hash,
+    assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, new_bond, step_positions, zobrist_hash,
 )
 from .store import LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find
 
@@ -54,7 +54,7 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big kids raw kid_hash kid_dir",
+    "masks big kids raw kid_hash kid_dir kid_bond",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
@@ -133,7 +133,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
     blocked_poly, stack, sizes = W.blocked_poly, W.stack, W.sizes
-    kids, raw, kid_hash, kid_dir = W.kids, W.raw, W.kid_hash, W.kid_dir
+    kids, raw, kid_hash, kid_dir, kid_bond = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
     bits = table_bits(table)
     low = (np.int64(1) << bits) - 1
@@ -163,6 +163,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     step_goal = not gd_goal and goal_mode == STEP
     cfg_goal = not gd_goal and goal_mode != GD and goal_mode != STEP
     fcap = G.fcap
+    # Breadth-first search uses h only to prune, and whether h_GD prunes depends
+    # on the polyominoes alone (their shapes, kinds and translation components,
+    # none of which a step changes unless a bond forms): a child whose
+    # polyominoes are its parent's is not evaluated (its parent was not pruned).
+    reuse = mode == BFS and plain_gd and alt_key == 0
     n = sc[NODES]
     done = 0
     while done < budget:
@@ -207,6 +212,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             out = raw[nk]
             if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
                 continue
+            kid_bond[nk] = (not reuse) or new_bond(pos, out, d, labels, kind, stick, offs, occ, blocked_poly)
             child = kids[nk]
             child[:] = out
             canonicalize(child, group_start)
@@ -231,6 +237,19 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     parent[existing] = node
                     move[existing] = d
                     sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing))
+                continue
+            if not kid_bond[k]:
+                # the parent's polyominoes, labelled in the parent's tile order as ``raw`` is
+                states[n, :] = child
+                parent[n] = node
+                move[n] = d
+                table[slot] = slot_value(hsh, n, bits)
+                n += 1
+                if assembled(labels, count, raw[k], target_mask, n_target, sizes):
+                    sc[GOAL] = n - 1
+                    sc[NODES] = n
+                    clear_occupancy(pos, occ)
+                    return FOUND
                 continue
             # occ2 holds the child's occupancy until it is evaluated
             fill_occupancy(child, occ2)
@@ -378,6 +397,7 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
         np.zeros((4, a.n), a.dtype), np.zeros((4, a.n), a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
+        np.zeros(4, np.uint8),
     )
 
 
