@@ -221,31 +221,104 @@ def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group
     return first
 
 
-@njit(cache=True)
-def new_bond(pos, out, d, labels, kind, stick, offs, occ, blocked_poly):
-    """True if a step may have changed the polyominoes: some moved tile stands
-    next to a tile of another polyomino that its glue sticks to.
+#: Polyominoes a step can tell apart in one int64 mask; more go through step_positions.
+MASK_POLYS = 63
 
-    ``out`` is the step of ``pos`` in direction ``d`` (step_positions, whose
-    ``blocked_poly`` marks the polyominoes that stayed), ``occ`` the occupancy
-    of ``pos``. Two tiles that stayed keep their neighbours, and so do two of
-    one polyomino, so every new contact involves a moved tile. With a seed a
-    contact of two single tiles bonds nothing, so True there only means
-    "maybe".
+
+@njit(cache=True)
+def poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front):
+    """What stops each polyomino, per direction; the four steps of a configuration share it.
+
+    ``walls[d]``: mask of the polyominoes with a tile that is fixed or faces a
+    blocked cell in direction ``d``; ``front[d, p]``: mask of the other
+    polyominoes with a tile right in front of one of ``p``'s. Needs
+    ``count <= MASK_POLYS`` and ``occ`` holding the occupancy of ``pos``.
+    """
+    for d in range(4):
+        walls[d] = 0
+        for p in range(count):
+            front[d, p] = 0
+    for i in range(pos.shape[0]):
+        li = labels[i]
+        bit = np.int64(1) << li
+        for d in range(4):
+            q = pos[i] + offs[d]
+            if fixed[i] or blocked[q]:
+                walls[d] |= bit
+            j = occ[q] - 1
+            if j >= 0 and labels[j] != li:
+                front[d, li] |= np.int64(1) << labels[j]
+
+
+@njit(cache=True)
+def stay_mask(d, count, walls, front):
+    """Mask of the polyominoes a step in ``d`` leaves in place (see step_positions):
+    those blocked by a wall, and then those with one that stays in front."""
+    m = walls[d]
+    while True:
+        grown = m
+        for p in range(count):
+            grown |= np.int64((front[d, p] & m) != 0) << p
+        if grown == m:
+            return m
+        m = grown
+
+
+@njit(cache=True)
+def move_out(pos, labels, stay, off, out):
+    """Positions after a step: tiles of the polyominoes outside mask ``stay`` move by ``off``."""
+    for i in range(pos.shape[0]):
+        out[i] = pos[i] + off * (1 - ((stay >> labels[i]) & 1))
+
+
+@njit(cache=True)
+def any_of_size(labels, count, size, sizes):
+    """True if some polyomino has ``size`` tiles."""
+    for p in range(count):
+        sizes[p] = 0
+    for i in range(labels.shape[0]):
+        sizes[labels[i]] += 1
+    for p in range(count):
+        if sizes[p] == size:
+            return True
+    return False
+
+
+@njit(cache=True)
+def seed_count(labels, fixed, has_seed):
+    """How many polyominoes hold a seed tile (0 without a seed): labels below it."""
+    seeds = 0
+    if has_seed:
+        for i in range(labels.shape[0]):
+            if fixed[i] and labels[i] >= seeds:
+                seeds = labels[i] + 1
+    return seeds
+
+
+@njit(cache=True)
+def new_bond(pos, out, d, labels, kind, stick, offs, occ, stay, seeds):
+    """True if a step changed the polyominoes: some moved tile stands next to a
+    tile of another polyomino that its glue sticks to.
+
+    ``out`` is the step of ``pos`` in direction ``d``, mask ``stay`` the
+    polyominoes that stayed (stay_mask), ``occ`` the occupancy of ``pos``. Two tiles that stayed keep their neighbours, and so do two of
+    one polyomino, so every new contact involves a moved tile. With a seed,
+    ``seeds`` is the number of seed polyominoes (they take the first labels,
+    see bond_labels; else 0): only a contact with one of them bonds.
     """
     off = offs[d]
     for i in range(pos.shape[0]):
         li = labels[i]
-        if blocked_poly[li]:
+        if (stay >> li) & 1:
             continue
         ki = kind[i]
         for e in range(4):
             q = out[i] + offs[e]
             j = occ[q - off] - 1  # a moved tile now at q
-            if j < 0 or blocked_poly[labels[j]]:
+            if j < 0 or (stay >> labels[j]) & 1:
                 j = occ[q] - 1  # else a tile that stayed at q
-                if j < 0 or not blocked_poly[labels[j]]:
+                if j < 0 or not (stay >> labels[j]) & 1:
                     continue
-            if labels[j] != li and stick[e, ki, kind[j]]:
+            if labels[j] != li and (seeds == 0 or labels[j] < seeds) and stick[e, ki, kind[j]]:
                 return True
     return False

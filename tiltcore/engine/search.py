@@ -30,7 +30,8 @@ from .goals import (
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import (
-    assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, new_bond, step_positions, zobrist_hash,
+    MASK_POLYS, any_of_size, assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, move_out,
+    new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_hash,
 )
 from .store import LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find
 
@@ -54,7 +55,7 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big kids raw kid_hash kid_dir kid_bond",
+    "masks big kids raw kid_hash kid_dir kid_bond walls front",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
@@ -133,7 +134,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
     blocked_poly, stack, sizes = W.blocked_poly, W.stack, W.sizes
-    kids, raw, kid_hash, kid_dir, kid_bond = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond
+    kids, raw, kid_hash, kid_dir, kid_bond, walls, front = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond, W.walls, W.front
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
     bits = table_bits(table)
     low = (np.int64(1) << bits) - 1
@@ -206,13 +207,27 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             sc[NODES] = n
             return FOUND
         g = gs[node] + 1 if mode == ASTAR else 0
+        seeds = seed_count(labels, fixed, has_seed) if reuse else 0
+        # children that keep the parent's polyominoes can be assembled only if one has |X| tiles
+        sized = any_of_size(labels, count, n_target, sizes) if reuse else True
+        masked = count <= MASK_POLYS
+        if masked:
+            poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
+        everyone = (np.int64(1) << count) - 1
         # All children first, so the table slots they need load side by side.
         nk = 0
         for d in range(4):
             out = raw[nk]
-            if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
-                continue
-            kid_bond[nk] = (not reuse) or new_bond(pos, out, d, labels, kind, stick, offs, occ, blocked_poly)
+            if masked:
+                stay = stay_mask(d, count, walls, front)
+                if stay == everyone:
+                    continue
+                move_out(pos, labels, stay, offs[d], out)
+                kid_bond[nk] = (not reuse) or new_bond(pos, out, d, labels, kind, stick, offs, occ, stay, seeds)
+            else:
+                if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
+                    continue
+                kid_bond[nk] = True
             child = kids[nk]
             child[:] = out
             canonicalize(child, group_start)
@@ -245,7 +260,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 move[n] = d
                 table[slot] = slot_value(hsh, n, bits)
                 n += 1
-                if assembled(labels, count, raw[k], target_mask, n_target, sizes):
+                if sized and assembled(labels, count, raw[k], target_mask, n_target, sizes):
                     sc[GOAL] = n - 1
                     sc[NODES] = n
                     clear_occupancy(pos, occ)
@@ -397,7 +412,7 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
         np.zeros((4, a.n), a.dtype), np.zeros((4, a.n), a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
-        np.zeros(4, np.uint8),
+        np.zeros(4, np.uint8), np.zeros(4, np.int64), np.zeros((4, n), np.int64),
     )
 
 
