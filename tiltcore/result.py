@@ -42,18 +42,26 @@ VERDICTS: tuple[Status, ...] = (Status.SOLVED, Status.INFEASIBLE)
 
 @dataclass
 class Progress:
-    """A live report: nodes stored, frontier size, best heuristic value, seconds."""
+    """A live report: nodes stored, frontier size, best heuristic value, seconds.
+
+    ``length`` is the length of the best plan found so far, set by runs that
+    go on improving a plan (phase ``improve``) and None otherwise.
+    """
 
     nodes: int
     frontier: int
     best_h: float | None
     elapsed: float
     phase: str = ""
+    length: int | None = None
 
     def to_dict(self) -> dict:
         """The report as JSON-ready values (as the run layer sends it on)."""
-        return finite({"nodes": int(self.nodes), "frontier": int(self.frontier), "best_h": self.best_h,
-                       "elapsed": round(float(self.elapsed), 3), "phase": self.phase})
+        d = {"nodes": int(self.nodes), "frontier": int(self.frontier), "best_h": self.best_h,
+             "elapsed": round(float(self.elapsed), 3), "phase": self.phase}
+        if self.length is not None:
+            d["length"] = int(self.length)
+        return finite(d)
 
 
 @dataclass
@@ -75,6 +83,10 @@ class Result:
         Why a run that did not solve ended as it did.
     extra : dict
         Planner-specific figures (phases, step counts, portfolio members).
+    lower_bound : int or None
+        A number of steps no plan for the instance can go below, where one is
+        known: h_GD of the start, or the depth an exact search exhausted (for
+        an optimal plan, its length). Never above the optimum.
     """
 
     status: Status
@@ -87,6 +99,7 @@ class Result:
     planner: str = ""
     reason: str | None = None
     extra: dict = field(default_factory=dict)
+    lower_bound: int | None = None
 
     def to_dict(self) -> dict:
         """The record as JSON-ready values (rounded times, no inf or nan)."""

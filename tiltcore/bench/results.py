@@ -19,7 +19,7 @@ from .instances import BenchError
 #: Fields of a row that say which run it is: the instance (name and content digest), planner, timeout.
 KEY_FIELDS = ("name", "digest", "planner", "timeout")
 #: Result fields copied from a planner's result into a row.
-RESULT_FIELDS = ("status", "moves", "length", "seconds", "nodes", "peak_mb", "verified", "reason")
+RESULT_FIELDS = ("status", "moves", "length", "seconds", "nodes", "peak_mb", "verified", "reason", "lower_bound")
 
 
 def row_key(row: dict) -> tuple:

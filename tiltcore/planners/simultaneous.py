@@ -11,6 +11,7 @@ from ..engine.arrays import compile_instance
 from ..engine.search import Search
 from ..model import Instance
 from .base import Limits, Result, register
+from .bounds import search_bound
 
 
 def run_search(instance: Instance, limits: Limits, mode: str, options: dict) -> Result:
@@ -23,7 +24,8 @@ def run_search(instance: Instance, limits: Limits, mode: str, options: dict) -> 
     extra = {"expanded": out.expanded, "pruned": out.pruned}
     if out.best_h is not None:
         extra["best_h"] = out.best_h
-    return Result(out.status, moves=out.moves, nodes=out.nodes, peak_mb=out.peak_mb, extra=extra)
+    return Result(out.status, moves=out.moves, nodes=out.nodes, peak_mb=out.peak_mb, extra=extra,
+                  lower_bound=search_bound(search, out))
 
 
 @register("bfs", "breadth-first search: shortest plans, proves infeasibility", complete=True, optimal=True)
