@@ -10,6 +10,7 @@ from test_planners import line_instance
 from tiltcore import formats, planners
 from tiltcore.model import Board, GlueRules, Instance, Tile
 from tiltcore.planners.portfolio import schedule
+from tiltcore.result import Progress
 
 
 def test_auto_is_the_default_planner() -> None:
@@ -72,3 +73,28 @@ def test_shortening_can_be_turned_off() -> None:
     inst = line_instance(extra=True)
     r = planners.solve(inst, "auto", timeout=10, options={"shorten": False})
     assert r.status == "solved" and "length_before" not in r.extra
+
+
+def test_improve_reports_each_shorter_plan_until_it_is_proved_shortest(instances_dir) -> None:
+    # mmpt's plan is more than twice the optimum (49), which gd proves in well under a second
+    inst = formats.load(instances_dir / "p1" / "cave_3_40_1_2_notfixed_1.json")
+    reports = []
+    r = planners.solve(inst, "auto", timeout=10, options={"improve": True}, progress=reports.append)
+    lengths = [p.length for p in reports if p.phase == "improve"]
+    assert r.status == "solved" and r.verified
+    assert lengths[0] == r.extra["length_before"] and lengths[-1] == r.length
+    assert all(a > b for a, b in zip(lengths, lengths[1:]))
+    assert r.extra["improvements"] == len(lengths) - 1 >= 1
+    assert r.lower_bound == r.length == 49
+
+
+def test_without_improve_auto_sends_no_improve_reports() -> None:
+    reports = []
+    r = planners.solve(line_instance(extra=True), "auto", timeout=10, progress=reports.append)
+    assert r.status == "solved" and "improvements" not in r.extra
+    assert not [p for p in reports if p.phase == "improve" or p.length is not None]
+
+
+def test_a_progress_report_carries_the_plan_length_when_there_is_one() -> None:
+    assert Progress(1, 0, None, 0.5, "improve", 12).to_dict()["length"] == 12
+    assert "length" not in Progress(1, 0, None, 0.5).to_dict()

@@ -79,14 +79,17 @@ class Limits:
             return Status.BUDGET
         return None
 
-    def report(self, nodes: int, frontier: int, best_h: float | None, phase: str = "", force: bool = False) -> None:
-        """Send progress at most every ``progress_every`` seconds."""
+    def report(
+        self, nodes: int, frontier: int, best_h: float | None, phase: str = "", force: bool = False,
+        length: int | None = None,
+    ) -> None:
+        """Send progress at most every ``progress_every`` seconds (``force``: now); ``length``: the best plan's."""
         if self._progress is None:
             return
         now = time.monotonic()
         if force or now - self._last_report >= self._every:
             self._last_report = now
-            self._progress(Progress(nodes, frontier, best_h, now - self.start, phase))
+            self._progress(Progress(nodes, frontier, best_h, now - self.start, phase, length))
 
 
 def default_max_mb() -> float:

@@ -7,7 +7,11 @@ in milliseconds, and a short GGD run after it catches small cases no
 building order covers; without one, MMPT does best by far. The last
 planner is always a complete search with all the time left, so an instance
 can also be proved infeasible. The first verified plan wins and, time
-permitting, is shortened.
+permitting, is shortened; a short one also gets an exact search from the
+start capped at its length (shorten.py). With the option ``improve``, the
+shortening goes on until the time limit and reports each shorter plan.
+The result's ``lower_bound`` is the best one its members and the
+shortening proved.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ import time
 from ..model import Instance
 from ..sim import verify
 from .base import REGISTRY, Limits, PlannerError, Result, register
-from .shorten import maybe_shorten
+from .refine import keep_bound, refine
+from .shorten import shorten_budget
 
 #: Seconds assumed for sharing out time when the caller gave no deadline.
 NOMINAL = 60.0
@@ -54,6 +59,18 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
 VARIANTS = {"multi": {"step_multi": True}}
 
 
+def member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
+    """A run of ``planner`` or ``planner:variant`` for the refinement, unshortened; failed if it cannot take the instance."""
+    name, _, variant = label.partition(":")
+    spec = REGISTRY[name]
+    if spec.needs_seed and not any(t.fixed for t in instance.tiles):
+        return Result("failed", reason="needs a seed")
+    try:
+        return spec.fn(instance, limits, {**VARIANTS.get(variant, {}), **options, "shorten": False, "improve": False})
+    except PlannerError as e:
+        return Result("failed", reason=str(e))
+
+
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
 def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     plan = schedule(instance)
@@ -61,6 +78,7 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     nodes = 0
     peak = 0.0
     last = "timeout"
+    bound = None  # the best lower bound a member proved
     for k, (name, share) in enumerate(plan):
         left = limits.remaining()
         if left <= 0:
@@ -80,14 +98,26 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
         nodes += result.nodes
         peak = max(peak, result.peak_mb, sub.peak_mb)
         tried.append({"planner": label, "status": result.status, "seconds": round(seconds, 3)})
+        if result.lower_bound is not None and (bound is None or result.lower_bound > bound):
+            bound = result.lower_bound
         if result.status == "solved" and verify(instance, result.moves):
             out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
-                         extra={"used": name, "tried": tried})
-            # shortening a long plan may not turn a fast answer into a slow
-            # one: it gets a few times the planning time (at least
-            # SHORTEN_MIN seconds); shorter plans keep their whole share
-            cap = max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()) if len(out.moves) >= LONG_PLAN else None
-            maybe_shorten(instance, out, limits, options, default=True, cap=cap)
+                         extra={"used": name, "tried": tried}, lower_bound=result.lower_bound)
+            keep_bound(out, bound)
+            improve = bool(options.get("improve"))
+            if options.get("shorten", True) or improve:
+                # shortening a long plan may not turn a fast answer into a
+                # slow one: it gets a few times the planning time (at least
+                # SHORTEN_MIN seconds) and no other planner's plans; shorter
+                # plans keep their whole share
+                long = len(out.moves) >= LONG_PLAN
+                cap = max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()) if long else None
+                budget = shorten_budget(limits, cap=cap)
+                if budget >= 0.05 or improve:
+                    refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), label,
+                           budget, improve=improve, others=not long)
+                else:
+                    out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
             return out
         if result.status == "infeasible":
             return Result("infeasible", nodes=nodes, peak_mb=peak, reason=result.reason,
@@ -96,4 +126,4 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
             return Result("cancelled", nodes=nodes, peak_mb=peak, extra={"tried": tried})
         last = result.status
     status = limits.check(0, peak) or ("timeout" if last in ("timeout", "failed") else last)
-    return Result(status, nodes=nodes, peak_mb=peak, extra={"tried": tried})
+    return Result(status, nodes=nodes, peak_mb=peak, extra={"tried": tried}, lower_bound=bound)

@@ -11,7 +11,11 @@ end and only ever shorten it:
    only accepts plans shorter than j - i; single-polyomino slides, detours
    and oscillations become shortest paths;
 3. from configurations near the end, an A* search on h_GD for *any*
-   assembled configuration, again only if shorter than what is left.
+   assembled configuration, again only if shorter than what is left;
+4. (:meth:`Shortener.from_start`) the same A* search from the start,
+   capped at the plan's length: h_GD is consistent, so what it finds is a shortest plan, and
+   running out of nodes under the cap proves the plan itself shortest.
+   What it proves either way is kept as a lower bound (bounds.py).
 
 Every rewrite is replayed by the caller's verification; this module never
 returns a plan that does not end assembled when the input did.
@@ -32,6 +36,7 @@ from ..engine.search import Search, make_problem, make_work, new_caches
 from ..model import DIRECTIONS, Instance
 from ..sim import verify
 from .base import Limits
+from .bounds import h_gd, search_bound
 
 if TYPE_CHECKING:
     from .base import Result
@@ -58,6 +63,21 @@ class Shortener:
         self.finish: Search | None = None
         self.scratch = a.scratch()
         self.searches = 0
+        #: The best lower bound on the plan length proved so far (None: none).
+        self.lower_bound: int | None = None
+        #: How the last exact search ended ("" before the first).
+        self.exact_status = ""
+
+    def raise_bound(self, bound: int | None) -> None:
+        """Keep ``bound`` if it is better than the lower bound known."""
+        if bound is not None and (self.lower_bound is None or bound > self.lower_bound):
+            self.lower_bound = bound
+
+    def start_bound(self) -> int | None:
+        """h_GD of the start (admissible), kept as a lower bound."""
+        h = h_gd(self.gd_problem, self.W, self.C, self.states("")[0][0])
+        self.raise_bound(h)
+        return h
 
     # -- configurations along a plan ----------------------------------------------------------
     def states(self, moves: str) -> tuple[np.ndarray, int]:
@@ -115,6 +135,28 @@ class Shortener:
             return out.moves
         return None
 
+    def from_start(self, moves: str, limits: Limits) -> str:
+        """A shortest plan if A* on h_GD from the start finds one shorter than ``moves``, else ``moves``.
+
+        Whatever the search proves raises :attr:`lower_bound`: the length it
+        found, the cap when it ran out of nodes under it (``moves`` is
+        shortest), or its smallest open f when a limit stopped it.
+        """
+        if self.lower_bound is not None and self.lower_bound >= len(moves):
+            return moves
+        search = Search(self.a, "astar", problem=self.gd_problem, work=self.W, caches=self.C, cap=1 << 14)
+        goal = Gl.Goal(*Gl.empty_goal(Gl.GD, self.a.dtype))._replace(fcap=len(moves))
+        search.reset(self.states("")[0][0], goal)
+        sub = limits.sub(limits.remaining())
+        sub.max_nodes = None
+        out = search.run(sub)
+        self.searches += 1
+        self.exact_status = out.status
+        self.raise_bound(search_bound(search, out))
+        if out.status == "solved" and len(out.moves) < len(moves):
+            return out.moves
+        return moves
+
     # -- the passes -----------------------------------------------------------------------------
     def windows(self, moves: str, w: int, limits: Limits) -> str:
         """One pass of window searches of length ``w`` over the plan."""
@@ -155,7 +197,7 @@ class Shortener:
         return best
 
     def shorten(self, moves: str, limits: Limits) -> str:
-        """A plan no longer than ``moves`` reaching X (see module docstring)."""
+        """A plan no longer than ``moves`` reaching X (rewrites 1-3 of the module docstring)."""
         moves = self.cut_loops(moves)
         for w in WINDOWS:
             if limits.check() is not None or w > 2 * len(moves):
@@ -164,6 +206,10 @@ class Shortener:
         if limits.check() is None:
             moves = self.tail(moves, limits)
         return moves
+
+    def optimal(self, moves: str) -> bool:
+        """True once ``moves`` is proved a shortest plan."""
+        return self.lower_bound is not None and self.lower_bound >= len(moves)
 
 
 def shorten(instance: Instance, moves: str, limits: Limits) -> str:
@@ -187,11 +233,7 @@ def maybe_shorten(
         want = default
     if not want or result.status != "solved" or not result.moves:
         return
-    left = limits.remaining()
-    total = limits.deadline - limits.start
-    budget = left if not math.isfinite(total) else min(left - 0.02 * total, max(0.5, share * total))
-    if cap is not None:
-        budget = min(budget, cap)
+    budget = shorten_budget(limits, share, cap)
     before = len(result.moves)
     result.extra["length_before"] = before
     result.extra["length_after"] = before
@@ -205,3 +247,12 @@ def maybe_shorten(
         result.moves = moves
         result.extra["length_after"] = len(moves)
     result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)
+
+
+def shorten_budget(limits: Limits, share: float = 0.25, cap: float | None = None) -> float:
+    """Seconds shortening may take: ``share`` of the time limit (at least 0.5 s, never past
+    the deadline; everything left without one), at most ``cap``."""
+    left = limits.remaining()
+    total = limits.deadline - limits.start
+    budget = left if not math.isfinite(total) else min(left - 0.02 * total, max(0.5, share * total))
+    return budget if cap is None else min(budget, cap)

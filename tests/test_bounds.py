@@ -1,0 +1,91 @@
+"""Lower bounds on plan lengths: exact where a search proves the optimum, never above it."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_planners import TINY, brute_force
+
+from tiltcore import formats, planners
+from tiltcore.engine.arrays import compile_instance
+from tiltcore.planners.base import Limits
+from tiltcore.planners.bounds import instance_bound
+from tiltcore.planners.shorten import Shortener
+from tiltcore.result import Result
+from tiltcore.sim import verify
+
+CASES = [(i, brute_force(i)) for i in TINY[:40]]
+#: p1 instances gd solves within a fraction of a second.
+QUICK = ["maze_4_20_3_1_fixed_1", "cave_5_20_0_2_fixed_1", "cave_4_20_3_2_notfixed_1", "maze_3_20_1_2_fixed_1"]
+
+
+@pytest.mark.parametrize("planner", ["bfs", "gd"])
+def test_an_optimal_plan_is_its_own_lower_bound(planner: str) -> None:
+    for inst, best in CASES:
+        r = planners.solve(inst, planner, timeout=30)
+        if best is None:
+            assert r.status == "infeasible" and r.lower_bound is None
+        else:
+            assert r.status == "solved" and r.length == best and r.lower_bound == best, (inst.name, r)
+
+
+def test_the_greedy_search_bounds_by_the_start_heuristic() -> None:
+    for inst, best in CASES:
+        r = planners.solve(inst, "ggd", timeout=30)
+        if best is not None:
+            assert r.lower_bound is not None and r.lower_bound <= best <= r.length
+            assert r.lower_bound == instance_bound(compile_instance(inst))
+
+
+@pytest.mark.parametrize("planner", ["bfs", "gd"])
+@pytest.mark.parametrize("nodes", [2, 8, 40])
+def test_a_search_stopped_early_bounds_below_the_optimum(planner: str, nodes: int) -> None:
+    for inst, best in CASES:
+        r = planners.solve(inst, planner, timeout=30, max_nodes=nodes)
+        if r.status == "budget" and best is not None:
+            assert r.lower_bound is not None and r.lower_bound <= best, (inst.name, r)
+
+
+@pytest.fixture(scope="module")
+def quick_optima(instances_dir) -> dict:
+    """The optima of QUICK, by gd."""
+    out = {}
+    for name in QUICK:
+        inst = formats.load(instances_dir / "p1" / f"{name}.json")
+        r = planners.solve(inst, "gd", timeout=30)
+        assert r.status == "solved"
+        out[name] = (inst, r.length)
+    return out
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(QUICK), planner=st.sampled_from(["bfs", "gd"]), nodes=st.integers(1, 50_000))
+def test_budgeted_searches_on_p1_never_bound_above_the_optimum(quick_optima, name: str, planner: str, nodes: int) -> None:
+    inst, best = quick_optima[name]
+    r = planners.solve(inst, planner, timeout=30, max_nodes=nodes)
+    assert r.lower_bound is not None and r.lower_bound <= best
+    if r.status == "solved":
+        assert r.length == r.lower_bound == best
+
+
+def test_auto_bounds_below_its_plan_and_the_optimum(quick_optima) -> None:
+    for inst, best in quick_optima.values():
+        r = planners.solve(inst, "auto", timeout=10)
+        assert r.status == "solved" and r.lower_bound is not None and r.lower_bound <= best <= r.length
+
+
+def test_the_exact_pass_finds_a_shortest_plan_and_proves_it(quick_optima) -> None:
+    inst, best = quick_optima["maze_4_20_3_1_fixed_1"]
+    long = planners.solve(inst, "ggd", timeout=10).moves
+    sh = Shortener(inst)
+    short = sh.from_start(long, Limits(timeout=30))
+    assert verify(inst, short) and len(short) == best and sh.lower_bound == best
+    # given a shortest plan, it can only prove it so
+    again = Shortener(inst)
+    assert again.from_start(short, Limits(timeout=30)) == short and again.lower_bound == best
+
+
+def test_a_result_carries_its_lower_bound_in_its_record() -> None:
+    assert Result("solved", moves="NE", length=2, lower_bound=2).to_dict()["lower_bound"] == 2
+    assert Result("timeout").to_dict()["lower_bound"] is None

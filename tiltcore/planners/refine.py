@@ -1,0 +1,171 @@
+"""Making ``auto``'s plan shorter: shortening to a fixed point, exact searches, other planners' plans.
+
+One plan's shortening (shorten.py) stops where its windows stop finding
+shortcuts, and plans of one planner share its habits: incremental
+construction brings tiles one at a time where a shortest plan moves them
+together. So, while time allows and the plan is not proved shortest:
+
+1. the shortening passes are repeated while they find something;
+2. a short plan gets an exact search from the start, capped at its length
+   (A* on the consistent h_GD): on small instances it finds a shortest plan
+   or proves the one at hand shortest within a fraction of a second;
+3. cheap planners of another kind plan again (greedy search, RRT, the
+   other incremental variants), each plan is shortened in turn, and the
+   shortest of all is kept.
+
+That is what ``auto`` does within its shortening share of the time. With
+``improve`` it goes on until the time limit: the window searches get more
+nodes whenever a round finds nothing, and exact searches of twice the
+length of the one before follow each round; every shorter plan is sent as
+a progress report of phase ``improve`` with its ``length``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from ..model import Instance
+from ..sim import verify
+from .base import Limits, Result
+from .shorten import Shortener
+
+#: Plans longer than this get no exact search from the start: on the
+#: instances where plans are that long, A* on h_GD does not finish in time.
+EXACT_MAX = 300
+#: Seconds of the first exact search; an improving run doubles them each round.
+EXACT_FIRST = 0.5
+#: Planners (as the schedule names them) whose plans are shortened besides
+#: the first one, in this order, and the seconds each may plan.
+ALTERNATIVES = ("ggd", "rrt", "mmp", "mmpt:multi")
+ALTERNATIVE_SECONDS = 0.5
+#: An improving run multiplies the window searches' node budget by this
+#: whenever a round finds nothing, up to WINDOW_NODES_MAX.
+WIDEN = 4
+WINDOW_NODES_MAX = 1_280_000
+
+#: Runs a planner (``name`` or ``name:variant``) on the instance within the limits.
+RunFn = Callable[[str, Limits], Result]
+
+
+class Refiner:
+    """Keeps the shortest plan of one solved result and what has been proved about it."""
+
+    def __init__(self, instance: Instance, result: Result, limits: Limits, report: bool = False):
+        self.instance = instance
+        self.result = result
+        self.limits = limits
+        self.report = report
+        self.sh = Shortener(instance)
+        self.sh.start_bound()
+        self.sh.raise_bound(result.lower_bound)
+        self.found = 0
+        result.extra["length_before"] = len(result.moves)
+        if report:
+            self._send()
+
+    # -- the plan kept --------------------------------------------------------------------------
+    @property
+    def length(self) -> int:
+        return len(self.result.moves)
+
+    def done(self, limits: Limits) -> bool:
+        """True when time is up or the plan is proved shortest."""
+        return limits.check() is not None or self.sh.optimal(self.result.moves)
+
+    def offer(self, moves: str) -> bool:
+        """Keep ``moves`` if it is shorter and replays to the target; True if kept."""
+        if len(moves) >= self.length or not verify(self.instance, moves):
+            return False
+        self.result.moves = moves
+        self.found += 1
+        if self.report:
+            self._send()
+        return True
+
+    def _send(self) -> None:
+        self.limits.report(self.sh.searches, 0, None, phase="improve", force=True, length=self.length)
+
+    # -- the steps --------------------------------------------------------------------------------
+    def polish(self, moves: str, limits: Limits) -> str:
+        """``moves`` shortened again and again while the passes find something."""
+        while limits.check() is None:
+            shorter = self.sh.shorten(moves, limits)
+            if len(shorter) >= len(moves):
+                break
+            moves = shorter
+        return moves
+
+    def exact(self, seconds: float, limits: Limits) -> None:
+        """An exact search from the start for ``seconds`` if the plan is short enough."""
+        if self.length <= EXACT_MAX and not self.done(limits):
+            self.offer(self.sh.from_start(self.result.moves, limits.sub(seconds)))
+
+    def alternatives(self, run: RunFn, skip: str, limits: Limits) -> None:
+        """Plans of the ALTERNATIVES (but ``skip``), each shortened, the shortest kept."""
+        for name in ALTERNATIVES:
+            if name == skip or self.done(limits):
+                continue
+            other = run(name, limits.sub(ALTERNATIVE_SECONDS))
+            if other.status == "solved" and other.moves and verify(self.instance, other.moves):
+                self.sh.raise_bound(other.lower_bound)
+                self.offer(self.polish(other.moves, limits))
+
+    def finish(self, t0: float) -> None:
+        """Record the lower bound and the figures of the refinement in the result."""
+        keep_bound(self.result, self.sh.lower_bound)
+        self.result.extra["length_after"] = self.length
+        self.result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)
+        if self.report:
+            self.result.extra["improvements"] = self.found
+
+
+def refine(
+    instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: float, improve: bool = False,
+    others: bool = True,
+) -> None:
+    """Shorten a solved ``result`` in place (module docstring, steps 1-3), for at most ``budget`` seconds.
+
+    ``run`` plans with another planner, ``used`` names the one that made the
+    plan; ``others`` False leaves out step 3. With ``improve``, the steps go
+    on until ``limits`` ends (``budget`` is then ignored) and every shorter
+    plan is reported. Sets ``lower_bound`` and records ``length_before``,
+    ``length_after``, ``shorten_seconds`` (and with ``improve``
+    ``improvements``) in ``result.extra``.
+    """
+    if result.status != "solved" or not result.moves:
+        return
+    t0 = time.perf_counter()
+    ref = Refiner(instance, result, limits, report=improve)
+    sub = limits.sub(limits.remaining() if improve else budget)
+    sub.max_nodes = None
+    ref.offer(ref.polish(result.moves, sub))
+    ref.exact(EXACT_FIRST, sub)
+    if others:
+        ref.alternatives(run, used, sub)
+    seconds = EXACT_FIRST
+    stuck = False  # the widest windows found nothing: only exact searches are left
+    while improve and not ref.done(sub):
+        if stuck and ref.length > EXACT_MAX:
+            break  # nothing left to try
+        if not stuck:
+            before = ref.length
+            ref.offer(ref.polish(result.moves, sub))
+            if ref.length == before:
+                stuck = ref.sh.window_nodes >= WINDOW_NODES_MAX
+                ref.sh.window_nodes = min(WIDEN * ref.sh.window_nodes, WINDOW_NODES_MAX)
+        seconds *= 2
+        ref.exact(seconds, sub)
+        if ref.sh.exact_status == "budget":
+            break  # out of memory: a longer search would get no further
+    ref.finish(t0)
+
+
+def keep_bound(result: Result, bound: int | None) -> None:
+    """Raise ``result.lower_bound`` to ``bound`` (a proved lower bound, never above a plan)."""
+    if bound is None:
+        return
+    if result.moves:
+        bound = min(bound, len(result.moves))
+    if result.lower_bound is None or bound > result.lower_bound:
+        result.lower_bound = bound
