@@ -149,6 +149,7 @@ class Progress(BaseModel):
     best_h: float | None = Field(None, description="best heuristic value so far")
     elapsed: float | None = Field(None, description="seconds since the planner started")
     phase: str | None = None
+    length: int | None = Field(None, description="length of the best plan so far (phase `improve`)")
     at: float | None = Field(None, description="when the report arrived (seconds since the epoch)")
 
 
@@ -160,6 +161,7 @@ class ResultSummary(BaseModel):
     peak_mb: float
     verified: bool
     reason: str | None = None
+    lower_bound: int | None = Field(None, description="no plan is shorter than this many steps (null: none known)")
 
 
 class Job(BaseModel):
@@ -220,6 +222,7 @@ class Snapshot(BaseModel):
     best_h: float | None = None
     elapsed: float | None = None
     phase: str | None = None
+    length: int | None = None
 
 
 class ProgressHistory(BaseModel):

@@ -84,6 +84,10 @@ MIGRATIONS: list[str] = [
     """
     ALTER TABLE boards ADD COLUMN origin INTEGER;
     """,
+    # 4: the length of the best plan so far in a progress snapshot (runs that improve a plan)
+    """
+    ALTER TABLE progress ADD COLUMN length INTEGER;
+    """,
 ]
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -386,15 +390,15 @@ class Store:
         with self._tx() as c:
             c.execute("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'", (_dumps(snap), job_id))
             c.execute(
-                "INSERT INTO progress (job_id, at, nodes, frontier, best_h, elapsed, phase)"
-                " SELECT ?, ?, ?, ?, ?, ?, ? WHERE EXISTS (SELECT 1 FROM jobs WHERE id = ?)",
+                "INSERT INTO progress (job_id, at, nodes, frontier, best_h, elapsed, phase, length)"
+                " SELECT ?, ?, ?, ?, ?, ?, ?, ? WHERE EXISTS (SELECT 1 FROM jobs WHERE id = ?)",
                 (job_id, now, report.get("nodes"), report.get("frontier"), report.get("best_h"),
-                 report.get("elapsed"), report.get("phase"), job_id),
+                 report.get("elapsed"), report.get("phase"), report.get("length"), job_id),
             )
 
     def progress_history(self, job_id: int, limit: int = 1000) -> list[dict]:
         rows = self.conn().execute(
-            "SELECT at, nodes, frontier, best_h, elapsed, phase FROM progress WHERE job_id = ? ORDER BY at LIMIT ?",
+            "SELECT at, nodes, frontier, best_h, elapsed, phase, length FROM progress WHERE job_id = ? ORDER BY at LIMIT ?",
             (job_id, limit),
         ).fetchall()
         return [dict(r) for r in rows]

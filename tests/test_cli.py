@@ -136,6 +136,25 @@ def test_convert_both_ways_keeps_the_instance(capsys, tmp_path: Path, example_pa
     assert formats.load(ref) == formats.load(example_path) == formats.load(native)
 
 
+# -- solve ------------------------------------------------------------------------------------------
+
+
+def test_solve_json_has_the_lower_bound(capsys, example_path: Path) -> None:
+    code, out, err = run(capsys, "solve", example_path, "--planner", "gd", "--timeout", "30", "--json")
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["status"] == "solved" and r["lower_bound"] == r["length"]
+
+
+def test_solve_improve_keeps_a_verified_plan_no_longer_than_before(capsys, example_path: Path) -> None:
+    code, out, err = run(capsys, "solve", example_path, "--improve", "--timeout", "5", "--json")
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["status"] == "solved" and r["verified"]
+    assert r["lower_bound"] <= r["length"] == r["length_after"] <= r["length_before"]
+    assert "improvements" in r
+
+
 # -- the installed program ---------------------------------------------------------------------------
 
 

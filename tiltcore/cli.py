@@ -277,6 +277,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise CliError("--options: expected a JSON object")
     if args.shorten is not None:
         options["shorten"] = args.shorten
+    if args.improve:
+        options["improve"] = True
     if args.planner in planners.names():
         # compile or load the kernels before the planner's clock starts
         from .warm import warm
@@ -303,6 +305,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(json.dumps(out))
     else:
         print(f"{result.status}: {result.length} moves in {result.seconds:.2f} s, {result.nodes} nodes, peak {result.peak_mb:.1f} MB"
+              + (f", none shorter than {result.lower_bound}" if result.lower_bound is not None else "")
               + (f" ({result.reason})" if result.reason else ""))
         if result.moves:
             print(result.moves)
@@ -343,7 +346,8 @@ def cmd_submit(args: argparse.Namespace) -> int:
     try:
         with Client(args.url, token=token or "") as tilt:
             board = tilt.create_board(path)
-            job = tilt.submit(board.id, planner=args.planner, timeout_s=args.timeout)
+            job = tilt.submit(board.id, planner=args.planner, timeout_s=args.timeout,
+                              options={"improve": True} if args.improve else None)
             if not args.wait:
                 if args.json:
                     print(json.dumps(job.raw))
@@ -358,7 +362,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     out = {
         "status": result.get("status") or job.status, "moves": moves, "length": result.get("length", len(moves)),
         "seconds": result.get("seconds", 0.0), "nodes": result.get("nodes", 0), "peak_mb": result.get("peak_mb", 0.0),
-        "verified": bool(result.get("verified", False)), "planner": job.planner,
+        "verified": bool(result.get("verified", False)), "planner": job.planner, "lower_bound": result.get("lower_bound"),
         "reason": result.get("reason") or job.reason, "instance": board.name or path.name,
         "job_id": job.id, "board_id": board.id,
     }
@@ -404,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-mb", type=float, help="stop with status budget before the search uses this much memory")
     s.add_argument("--options", help="planner options as a JSON object")
     s.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None, help="shorten the plan afterwards")
+    s.add_argument("--improve", action="store_true",
+                   help="auto: keep shortening the plan until the time limit, reporting each shorter plan")
     s.add_argument("--json", action="store_true", help="print the result as one JSON object")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.set_defaults(fn=cmd_solve)
@@ -493,6 +499,7 @@ def build_parser() -> argparse.ArgumentParser:
     su.add_argument("--planner", help="planner name (default: the service's default)")
     su.add_argument("--timeout", type=float, help="seconds the planner may run (default: the service's)")
     su.add_argument("--wait", action="store_true", help="wait for the job to end and print its plan")
+    su.add_argument("--improve", action="store_true", help="auto: keep shortening the plan until the time limit")
     su.add_argument("--token", help="access token (default: the TILT_TOKEN environment variable)")
     su.add_argument("--json", action="store_true", help="print the result (or, without --wait, the job) as JSON")
     su.set_defaults(fn=cmd_submit)

@@ -18,6 +18,8 @@ class ProgressLine:
         best = "-" if p.best_h is None else f"{p.best_h:g}"
         phase = f"{p.phase} " if p.phase else ""
         text = f"{phase}{p.elapsed:6.1f} s  {p.nodes:>11,} nodes  frontier {p.frontier:>10,}  best h {best}"
+        if p.length is not None:
+            text += f"  plan {p.length}"
         self.stream.write("\r" + text.ljust(self._width))
         self.stream.flush()
         self._width = len(text)

@@ -33,6 +33,12 @@ def test_solve_poll_fetch_and_verify_the_plan(client):
     assert frames["frames"][-1]["assembled"] is True and frames["frames"][0]["assembled"] is False
 
 
+def test_a_job_result_says_no_plan_is_shorter_than_an_optimal_one(client):
+    bid = create_board(client, tiny_doc())
+    job = wait_job(client, submit(client, bid, planner="bfs", timeout_s=10)["id"])
+    assert job["status"] == "solved" and job["result"]["lower_bound"] == job["result"]["length"] == 1
+
+
 def test_default_planner_is_used_when_none_is_named(client):
     bid = create_board(client, tiny_doc())
     job = submit(client, bid)

@@ -112,6 +112,17 @@ def test_progress_keeps_the_latest_and_a_history(store, board):
     assert [s["nodes"] for s in store.progress_history(job)] == [10, 20]
 
 
+def test_progress_history_keeps_the_length_of_an_improving_run(store, board):
+    job = _add(store, board)
+    store.claim_next()
+    for n, length in ((1, 40), (2, 31)):
+        store.record_progress(job, {"nodes": n, "frontier": 0, "best_h": None, "elapsed": n, "phase": "improve",
+                                    "length": length})
+    store.record_progress(job, {"nodes": 3, "frontier": 0, "best_h": 1.0, "elapsed": 3, "phase": ""})
+    assert store.get_job(job)["progress"].get("length") is None
+    assert [s["length"] for s in store.progress_history(job)] == [40, 31, None]
+
+
 def test_deleting_a_board_deletes_its_jobs(store, board):
     job = _add(store, board)
     assert store.delete_board(board)
