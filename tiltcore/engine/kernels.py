@@ -265,10 +265,31 @@ def stay_mask(d, count, walls, front):
 
 
 @njit(cache=True)
-def move_out(pos, labels, stay, off, out):
-    """Positions after a step: tiles of the polyominoes outside mask ``stay`` move by ``off``."""
+def move_out(pos, labels, stay, off, out, o):
+    """Positions after a step into ``out[o:o + n]``: tiles of the polyominoes
+    outside mask ``stay`` move by ``off``.
+
+    The search keeps its children in one flat buffer and passes offsets: a
+    row view per child would cost a reference count round trip each.
+    """
     for i in range(pos.shape[0]):
-        out[i] = pos[i] + off * (1 - ((stay >> labels[i]) & 1))
+        out[o + i] = pos[i] + off * (1 - ((stay >> labels[i]) & 1))
+
+
+@njit(cache=True)
+def canonicalize_at(a, o, group_start):
+    """:func:`canonicalize` of the state in ``a[o:o + n]``."""
+    for g in range(group_start.shape[0] - 1):
+        sort_range(a, o + group_start[g], o + group_start[g + 1])
+
+
+@njit(cache=True)
+def zobrist_at(a, o, kind, zobrist):
+    """:func:`zobrist_hash` of the state in ``a[o:o + n]``."""
+    h = np.int64(0)
+    for i in range(kind.shape[0]):
+        h ^= zobrist[kind[i], a[o + i]]
+    return h
 
 
 @njit(cache=True)
@@ -296,11 +317,11 @@ def seed_count(labels, fixed, has_seed):
 
 
 @njit(cache=True)
-def new_bond(pos, out, d, labels, kind, stick, offs, occ, stay, seeds):
+def new_bond(pos, out, o, d, labels, kind, stick, offs, occ, stay, seeds):
     """True if a step changed the polyominoes: some moved tile stands next to a
     tile of another polyomino that its glue sticks to.
 
-    ``out`` is the step of ``pos`` in direction ``d``, mask ``stay`` the
+    ``out[o:o + n]`` is the step of ``pos`` in direction ``d``, mask ``stay`` the
     polyominoes that stayed (stay_mask), ``occ`` the occupancy of ``pos``. Two tiles that stayed keep their neighbours, and so do two of
     one polyomino, so every new contact involves a moved tile. With a seed,
     ``seeds`` is the number of seed polyominoes (they take the first labels,
@@ -313,7 +334,7 @@ def new_bond(pos, out, d, labels, kind, stick, offs, occ, stay, seeds):
             continue
         ki = kind[i]
         for e in range(4):
-            q = out[i] + offs[e]
+            q = out[o + i] + offs[e]
             j = occ[q - off] - 1  # a moved tile now at q
             if j < 0 or (stay >> labels[j]) & 1:
                 j = occ[q] - 1  # else a tile that stayed at q

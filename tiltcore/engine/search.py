@@ -30,10 +30,12 @@ from .goals import (
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import (
-    MASK_POLYS, any_of_size, assembled, bond_labels, canonicalize, clear_occupancy, fill_occupancy, move_out,
-    new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_hash,
+    MASK_POLYS, any_of_size, assembled, bond_labels, canonicalize, canonicalize_at, clear_occupancy, fill_occupancy,
+    move_out, new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_at, zobrist_hash,
 )
-from .store import LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find
+from .store import (
+    LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find, table_find_at,
+)
 
 if TYPE_CHECKING:  # the planners hand in their Limits; the engine only calls it
     from ..planners.base import Limits
@@ -55,7 +57,7 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big kids raw kid_hash kid_dir kid_bond walls front",
+    "masks big kids raw kid_hash kid_dir kid_bond walls front cur",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
@@ -133,11 +135,13 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
-    blocked_poly, stack, sizes = W.blocked_poly, W.stack, W.sizes
+    blocked_poly, stack, sizes, child, pos = W.blocked_poly, W.stack, W.sizes, W.child, W.cur
     kids, raw, kid_hash, kid_dir, kid_bond, walls, front = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond, W.walls, W.front
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
     bits = table_bits(table)
     low = (np.int64(1) << bits) - 1
+    nt = states.shape[1]
+    flat = states.reshape(-1)  # for prefetching rows; no row views inside the loop
     # the arrays gd_value takes besides those above
     target_cells, dist_x, slide_dist, bit_of = P.target_cells, P.dist_x, P.slide_dist, P.bit_of
     dbuf, psize, pstart, pcells, rel, queue, seen, masks, big = (
@@ -198,7 +202,8 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 sc[NODES] = n
                 return FOUND
             flag[node] = CLOSED
-        pos = states[node]
+        for t in range(nt):
+            pos[t] = states[node, t]
         fill_occupancy(pos, occ)
         count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
         if mode == ASTAR and assemble_goal and assembled(labels, count, pos, target_mask, n_target, sizes):
@@ -215,23 +220,26 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
         everyone = (np.int64(1) << count) - 1
         # All children first, so the table slots they need load side by side.
+        # ``raw`` and ``kids`` hold child k at offset k * nt, in the parent's tile order and canonical
         nk = 0
         for d in range(4):
-            out = raw[nk]
+            o = nk * nt
             if masked:
                 stay = stay_mask(d, count, walls, front)
                 if stay == everyone:
                     continue
-                move_out(pos, labels, stay, offs[d], out)
-                kid_bond[nk] = (not reuse) or new_bond(pos, out, d, labels, kind, stick, offs, occ, stay, seeds)
+                move_out(pos, labels, stay, offs[d], raw, o)
+                kid_bond[nk] = (not reuse) or new_bond(pos, raw, o, d, labels, kind, stick, offs, occ, stay, seeds)
             else:
-                if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
+                if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
                     continue
+                for t in range(nt):
+                    raw[o + t] = child[t]
                 kid_bond[nk] = True
-            child = kids[nk]
-            child[:] = out
-            canonicalize(child, group_start)
-            hsh = zobrist_hash(child, kind, zobrist)
+            for t in range(nt):
+                kids[o + t] = raw[o + t]
+            canonicalize_at(kids, o, group_start)
+            hsh = zobrist_at(kids, o, kind, zobrist)
             kid_hash[nk] = hsh
             kid_dir[nk] = d
             prefetch(table, home(hsh, bits))
@@ -240,12 +248,12 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             hsh = kid_hash[k]
             v = np.int64(table[home(hsh, bits)])
             if v != 0 and (v & ~low) == (hsh & LOW & ~low):
-                prefetch(states[(v & low) - 1], 0)
+                prefetch(flat, ((v & low) - 1) * nt)
         for k in range(nk):
-            child = kids[k]
+            o = k * nt
             hsh = kid_hash[k]
             d = kid_dir[k]
-            slot, existing = table_find(table, bits, states, child, hsh)
+            slot, existing = table_find_at(table, bits, states, kids, o, hsh)
             if existing >= 0:
                 if mode == ASTAR and flag[existing] != CLOSED and g < gs[existing]:
                     gs[existing] = g
@@ -253,19 +261,22 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     move[existing] = d
                     sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing))
                 continue
+            for t in range(nt):
+                states[n, t] = kids[o + t]
             if not kid_bond[k]:
                 # the parent's polyominoes, labelled in the parent's tile order as ``raw`` is
-                states[n, :] = child
                 parent[n] = node
                 move[n] = d
                 table[slot] = slot_value(hsh, n, bits)
                 n += 1
-                if sized and assembled(labels, count, raw[k], target_mask, n_target, sizes):
+                if sized and assembled(labels, count, raw[o:o + nt], target_mask, n_target, sizes):
                     sc[GOAL] = n - 1
                     sc[NODES] = n
                     clear_occupancy(pos, occ)
                     return FOUND
                 continue
+            for t in range(nt):
+                child[t] = kids[o + t]
             # occ2 holds the child's occupancy until it is evaluated
             fill_occupancy(child, occ2)
             ccount = bond_labels(child, kind, fixed, has_seed, stick, offs, occ2, labels2, stack)
@@ -297,7 +308,6 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             if not goal and (hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap)):
                 sc[PRUNED_COUNT] += 1
                 continue
-            states[n, :] = child
             parent[n] = node
             move[n] = d
             if mode == ASTAR:
@@ -411,8 +421,8 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
-        np.zeros((4, a.n), a.dtype), np.zeros((4, a.n), a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
-        np.zeros(4, np.uint8), np.zeros(4, np.int64), np.zeros((4, n), np.int64),
+        np.zeros(4 * a.n, a.dtype), np.zeros(4 * a.n, a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
+        np.zeros(4, np.uint8), np.zeros(4, np.int64), np.zeros((4, n), np.int64), np.zeros(a.n, a.dtype),
     )
 
 

@@ -51,10 +51,10 @@ else:
 
 
 @njit(cache=True)
-def same_state(states, node, state):
-    row = states[node]
-    for k in range(state.shape[0]):
-        if row[k] != state[k]:
+def same_state(states, node, a, o):
+    """True if stored state ``node`` equals the state in ``a[o:o + n]``."""
+    for k in range(states.shape[1]):
+        if states[node, k] != a[o + k]:
             return False
     return True
 
@@ -86,6 +86,12 @@ def home(h, bits):
 @njit(cache=True)
 def table_find(table, bits, states, state, h):
     """Slot of ``state`` and its node, or the free slot to use and -1."""
+    return table_find_at(table, bits, states, state, 0, h)
+
+
+@njit(cache=True)
+def table_find_at(table, bits, states, a, o, h):
+    """:func:`table_find` of the state in ``a[o:o + n]``."""
     mask = table.shape[0] - 1
     low = (np.int64(1) << bits) - 1
     tag = h & LOW & ~low
@@ -94,7 +100,7 @@ def table_find(table, bits, states, state, h):
         v = np.int64(table[i])
         if v == 0:
             return i, -1
-        if (v & ~low) == tag and same_state(states, (v & low) - 1, state):
+        if (v & ~low) == tag and same_state(states, (v & low) - 1, a, o):
             return i, (v & low) - 1
         i = (i + 1) & mask
 
