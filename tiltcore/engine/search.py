@@ -57,7 +57,7 @@ Problem = namedtuple(
 Work = namedtuple(
     "Work",
     "occ occ2 labels labels2 blocked_poly stack sizes child psize pstart pcells rel dbuf seen queue "
-    "masks big kids raw kid_hash kid_dir kid_bond walls front cur",
+    "masks big kids raw kid_hash kid_dir kid_bond walls front cur bank blabels",
 )
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
 Caches = namedtuple(
@@ -93,6 +93,9 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
 NODE_BITS = np.int64(28)
 NODE_MASK = np.int64((1 << 28) - 1)
 MAX_NODES = 1 << 28
+#: Room a chunk keeps free in the node arrays before an expansion: the four
+#: children of the expansion waiting for their lookups and the four of the next.
+SLACK = 8
 
 
 @njit(cache=True)
@@ -137,6 +140,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
     blocked_poly, stack, sizes, child, pos = W.blocked_poly, W.stack, W.sizes, W.child, W.cur
     kids, raw, kid_hash, kid_dir, kid_bond, walls, front = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond, W.walls, W.front
+    bank, blabels = W.bank, W.blabels
     states, parent, move, gs, hs, flag, table, heap = D.states, D.parent, D.move, D.g, D.h, D.flag, D.table, D.heap
     bits = table_bits(table)
     low = (np.int64(1) << bits) - 1
@@ -175,84 +179,120 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     reuse = mode == BFS and plain_gd and alt_key == 0
     n = sc[NODES]
     done = 0
-    while done < budget:
-        if n + 4 > states.shape[0] or n + 4 >= MAX_NODES or sc[HEAPSIZE] + 4 > heap.shape[0] or 10 * (n + 4) > 7 * table.shape[0]:
+    # Breadth-first search runs one expansion ahead: the children of the node
+    # expanded last wait in bank ``pend`` (-1: none) while the next node's are
+    # made, so the table slots they need arrive in the meantime. Lookups and
+    # insertions keep their order, so the nodes are stored as without it.
+    pend = -1
+    b = 0
+    while True:
+        start = done < budget
+        if start and (n + SLACK > states.shape[0] or n + SLACK >= MAX_NODES or sc[HEAPSIZE] + 4 > heap.shape[0]
+                      or 10 * (n + SLACK) > 7 * table.shape[0]):
+            start = False
+            if pend < 0:
+                sc[NODES] = n
+                return GROW
+        node = -1
+        if start:
+            if mode == BFS:
+                if sc[HEAD] < n:
+                    node = sc[HEAD]
+                    sc[HEAD] += 1
+                elif pend < 0:
+                    sc[NODES] = n
+                    return EXHAUSTED
+            else:
+                while sc[HEAPSIZE] > 0:
+                    key, size = heap_pop(heap, sc[HEAPSIZE])
+                    sc[HEAPSIZE] = size
+                    cand = NODE_MASK - (key & NODE_MASK)
+                    if flag[cand] != CLOSED:
+                        node = cand
+                        break
+                if node < 0:
+                    sc[NODES] = n
+                    return EXHAUSTED
+                if flag[node] == TERMINAL:
+                    sc[GOAL] = node
+                    sc[NODES] = n
+                    return FOUND
+                flag[node] = CLOSED
+        elif pend < 0:
             sc[NODES] = n
-            return GROW
-        if mode == BFS:
-            if sc[HEAD] >= n:
-                sc[NODES] = n
-                return EXHAUSTED
-            node = sc[HEAD]
-            sc[HEAD] += 1
-        else:
-            node = -1
-            while sc[HEAPSIZE] > 0:
-                key, size = heap_pop(heap, sc[HEAPSIZE])
-                sc[HEAPSIZE] = size
-                cand = NODE_MASK - (key & NODE_MASK)
-                if flag[cand] != CLOSED:
-                    node = cand
-                    break
-            if node < 0:
-                sc[NODES] = n
-                return EXHAUSTED
-            if flag[node] == TERMINAL:
+            return CONTINUE
+        if pend >= 0:  # the states of the waiting children's first candidates in the table
+            _prefetch_candidates(pend, bank, table, bits, low, flat, nt, kid_hash)
+        if node >= 0:
+            # -- make the children of ``node`` in bank b --------------------------------------
+            for t in range(nt):
+                pos[t] = states[node, t]
+            fill_occupancy(pos, occ)
+            count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
+            if mode == ASTAR and assemble_goal and assembled(labels, count, pos, target_mask, n_target, sizes):
+                clear_occupancy(pos, occ)
                 sc[GOAL] = node
                 sc[NODES] = n
                 return FOUND
-            flag[node] = CLOSED
-        for t in range(nt):
-            pos[t] = states[node, t]
-        fill_occupancy(pos, occ)
-        count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
-        if mode == ASTAR and assemble_goal and assembled(labels, count, pos, target_mask, n_target, sizes):
-            clear_occupancy(pos, occ)
-            sc[GOAL] = node
-            sc[NODES] = n
-            return FOUND
-        g = gs[node] + 1 if mode == ASTAR else 0
-        seeds = seed_count(labels, fixed, has_seed) if reuse else 0
-        # children that keep the parent's polyominoes can be assembled only if one has |X| tiles
-        sized = any_of_size(labels, count, n_target, sizes) if reuse else True
-        masked = count <= MASK_POLYS
-        if masked:
-            poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
-        everyone = (np.int64(1) << count) - 1
-        # All children first, so the table slots they need load side by side.
-        # ``raw`` and ``kids`` hold child k at offset k * nt, in the parent's tile order and canonical
-        nk = 0
-        for d in range(4):
-            o = nk * nt
+            seeds = seed_count(labels, fixed, has_seed) if reuse else 0
+            masked = count <= MASK_POLYS
             if masked:
-                stay = stay_mask(d, count, walls, front)
-                if stay == everyone:
-                    continue
-                move_out(pos, labels, stay, offs[d], raw, o)
-                kid_bond[nk] = (not reuse) or new_bond(pos, raw, o, d, labels, kind, stick, offs, occ, stay, seeds)
-            else:
-                if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
-                    continue
+                poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
+            everyone = (np.int64(1) << count) - 1
+            # ``raw`` and ``kids`` hold child k of bank b at offset (4 b + k) * nt, in the
+            # parent's tile order and canonical; the table slots they need load side by side
+            nk = 0
+            for d in range(4):
+                idx = 4 * b + nk
+                o = idx * nt
+                if masked:
+                    stay = stay_mask(d, count, walls, front)
+                    if stay == everyone:
+                        continue
+                    move_out(pos, labels, stay, offs[d], raw, o)
+                    kid_bond[idx] = (not reuse) or new_bond(pos, raw, o, d, labels, kind, stick, offs, occ, stay, seeds)
+                else:
+                    if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
+                        continue
+                    for t in range(nt):
+                        raw[o + t] = child[t]
+                    kid_bond[idx] = True
                 for t in range(nt):
-                    raw[o + t] = child[t]
-                kid_bond[nk] = True
-            for t in range(nt):
-                kids[o + t] = raw[o + t]
-            canonicalize_at(kids, o, group_start)
-            hsh = zobrist_at(kids, o, kind, zobrist)
-            kid_hash[nk] = hsh
-            kid_dir[nk] = d
-            prefetch(table, home(hsh, bits))
-            nk += 1
-        for k in range(nk):  # and the states of their first candidates in the table
-            hsh = kid_hash[k]
-            v = np.int64(table[home(hsh, bits)])
-            if v != 0 and (v & ~low) == (hsh & LOW & ~low):
-                prefetch(flat, ((v & low) - 1) * nt)
-        for k in range(nk):
-            o = k * nt
-            hsh = kid_hash[k]
-            d = kid_dir[k]
+                    kids[o + t] = raw[o + t]
+                canonicalize_at(kids, o, group_start)
+                hsh = zobrist_at(kids, o, kind, zobrist)
+                kid_hash[idx] = hsh
+                kid_dir[idx] = d
+                prefetch(table, home(hsh, bits))
+                nk += 1
+            clear_occupancy(pos, occ)
+            bank[b, 0] = nk
+            bank[b, 1] = node
+            bank[b, 2] = count
+            # children that keep the parent's polyominoes can be assembled only if one has |X| tiles
+            bank[b, 3] = any_of_size(labels, count, n_target, sizes) if reuse else 1
+            if bank[b, 3]:
+                for t in range(nt):
+                    blabels[b * nt + t] = labels[t]
+            done += 1
+        if mode == BFS:
+            c = pend
+            pend = b if node >= 0 else -1
+            if node >= 0:
+                b = 1 - b
+        else:
+            c = b
+            _prefetch_candidates(c, bank, table, bits, low, flat, nt, kid_hash)
+        if c < 0:
+            continue
+        # -- look up and store the children in bank c -------------------------------------------
+        node = bank[c, 1]
+        g = gs[node] + 1 if mode == ASTAR else 0
+        for k in range(bank[c, 0]):
+            idx = 4 * c + k
+            o = idx * nt
+            hsh = kid_hash[idx]
+            d = kid_dir[idx]
             slot, existing = table_find_at(table, bits, states, kids, o, hsh)
             if existing >= 0:
                 if mode == ASTAR and flag[existing] != CLOSED and g < gs[existing]:
@@ -263,16 +303,17 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 continue
             for t in range(nt):
                 states[n, t] = kids[o + t]
-            if not kid_bond[k]:
+            if not kid_bond[idx]:
                 # the parent's polyominoes, labelled in the parent's tile order as ``raw`` is
                 parent[n] = node
                 move[n] = d
                 table[slot] = slot_value(hsh, n, bits)
                 n += 1
-                if sized and assembled(labels, count, raw[o:o + nt], target_mask, n_target, sizes):
+                if bank[c, 3] and assembled(
+                    blabels[c * nt:(c + 1) * nt], bank[c, 2], raw[o:o + nt], target_mask, n_target, sizes,
+                ):
                     sc[GOAL] = n - 1
                     sc[NODES] = n
-                    clear_occupancy(pos, occ)
                     return FOUND
                 continue
             for t in range(nt):
@@ -322,16 +363,21 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             if goal or (term and mode != ASTAR):
                 sc[GOAL] = n
                 sc[NODES] = n + 1
-                clear_occupancy(pos, occ)
                 return FOUND
             if mode != BFS:
                 sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n))
             n += 1
-        clear_occupancy(pos, occ)
         sc[EXPANDED] += 1
-        done += 1
-    sc[NODES] = n
-    return CONTINUE
+
+
+@njit(cache=True, inline='always')
+def _prefetch_candidates(c, bank, table, bits, low, flat, nt, kid_hash):
+    """Start loading the stored state of the first candidate slot of each child in bank ``c``."""
+    for k in range(bank[c, 0]):
+        hsh = kid_hash[4 * c + k]
+        v = np.int64(table[home(hsh, bits)])
+        if v != 0 and (v & ~low) == (hsh & LOW & ~low):
+            prefetch(flat, ((v & low) - 1) * nt)
 
 
 @njit(cache=True)
@@ -421,8 +467,9 @@ def make_work(a: Arrays) -> Work:
         np.zeros(n, np.int64), np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
         np.zeros(n, np.int64), np.zeros(cells, np.uint8), np.zeros(cells, np.int64),
         np.zeros((3, max(n_target, 1)), np.uint64), np.zeros((3, 3), np.int64),
-        np.zeros(4 * a.n, a.dtype), np.zeros(4 * a.n, a.dtype), np.zeros(4, np.int64), np.zeros(4, np.int64),
-        np.zeros(4, np.uint8), np.zeros(4, np.int64), np.zeros((4, n), np.int64), np.zeros(a.n, a.dtype),
+        np.zeros(8 * a.n, a.dtype), np.zeros(8 * a.n, a.dtype), np.zeros(8, np.int64), np.zeros(8, np.int64),
+        np.zeros(8, np.uint8), np.zeros(4, np.int64), np.zeros((4, n), np.int64), np.zeros(a.n, a.dtype),
+        np.zeros((2, 4), np.int64), np.zeros(2 * n, np.int64),
     )
 
 
@@ -507,18 +554,18 @@ class Search:
 
     def _grow(self, limits: "Limits") -> str | None:
         n = int(self.sc[NODES])
-        if n + 4 >= MAX_NODES:
+        if n + SLACK >= MAX_NODES:
             return "budget"
         D = self.D
         grow = {}
-        if n + 4 > D.states.shape[0]:
+        if n + SLACK > D.states.shape[0]:
             for name in ("states", "parent", "move", "g", "h", "flag"):
                 if getattr(D, name).shape[0] > 1:  # a length of 1: not used by this mode
                     grow[name] = _more(D.states.shape[0])
         if int(self.sc[HEAPSIZE]) + 4 > D.heap.shape[0]:
             grow["heap"] = _more(D.heap.shape[0])
         moving = D.next_table.shape[0] > 1
-        table = D.table.shape[0] * 2 if 10 * (n + 4) > 7 * D.table.shape[0] else 0
+        table = D.table.shape[0] * 2 if 10 * (n + SLACK) > 7 * D.table.shape[0] else 0
         fresh = D.table.itemsize * table if table and not moving else 0
         extra = (sum(_row_bytes(getattr(D, k)) * (cap - getattr(D, k).shape[0]) for k, cap in grow.items()) + fresh) / 2**20
         if self.megabytes() + extra >= limits.max_mb:
@@ -653,10 +700,10 @@ class Search:
             self._move_table(int(self.sc[NODES]))
         D = self.D
         cap = D.states.shape[0]
-        while cap < nodes + 4:
+        while cap < nodes + SLACK:
             cap *= 2
         table = D.table.shape[0]
-        while 7 * table < 10 * (nodes + 4):
+        while 7 * table < 10 * (nodes + SLACK):
             table *= 2
         if cap > D.states.shape[0]:
             for name in ("states", "parent", "move", "g", "h", "flag", "heap"):
