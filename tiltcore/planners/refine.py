@@ -16,8 +16,9 @@ together. So, while time allows and the plan is not proved shortest:
 That is what ``auto`` does within its shortening share of the time. With
 ``improve`` it goes on until the time limit: the window searches get more
 nodes whenever a round finds nothing, and exact searches of twice the
-length of the one before follow each round; every shorter plan is sent as
-a progress report of phase ``improve`` with its ``length``.
+length of the one before (the last one all that is left) follow each
+round; every shorter plan is sent as a progress report of phase
+``improve`` with its ``length``.
 """
 
 from __future__ import annotations
@@ -36,8 +37,10 @@ EXACT_MAX = 300
 #: Seconds of the first exact search; an improving run doubles them each round.
 EXACT_FIRST = 0.5
 #: Planners (as the schedule names them) whose plans are shortened besides
-#: the first one, in this order, and the seconds each may plan.
-ALTERNATIVES = ("ggd", "rrt", "mmp", "mmpt:multi")
+#: the first one (of at most EXACT_MAX steps), in this order, and the
+#: seconds each may plan. On p1, greedy search's plans shorten best most
+#: often, the incremental variants' cost least to shorten, RRT's most.
+ALTERNATIVES = ("ggd", "mmpt:multi", "mmp", "rrt")
 ALTERNATIVE_SECONDS = 0.5
 #: An improving run multiplies the window searches' node budget by this
 #: whenever a round finds nothing, up to WINDOW_NODES_MAX.
@@ -104,7 +107,7 @@ class Refiner:
     def alternatives(self, run: RunFn, skip: str, limits: Limits) -> None:
         """Plans of the ALTERNATIVES (but ``skip``), each shortened, the shortest kept."""
         for name in ALTERNATIVES:
-            if name == skip or self.done(limits):
+            if name == skip or self.length > EXACT_MAX or self.done(limits):
                 continue
             other = run(name, limits.sub(ALTERNATIVE_SECONDS))
             if other.status == "solved" and other.moves and verify(self.instance, other.moves):
@@ -155,6 +158,8 @@ def refine(
                 stuck = ref.sh.window_nodes >= WINDOW_NODES_MAX
                 ref.sh.window_nodes = min(WIDEN * ref.sh.window_nodes, WINDOW_NODES_MAX)
         seconds *= 2
+        if 2 * seconds > sub.remaining():
+            seconds = sub.remaining()  # the next one would not fit: this one takes all
         ref.exact(seconds, sub)
         if ref.sh.exact_status == "budget":
             break  # out of memory: a longer search would get no further
