@@ -6,9 +6,17 @@ States are rows of tile cells in canonical form (interchangeable tiles
 sorted), stored in one 2-D array with a parent index, the move that made
 them, g and h per node. The frontier is the node array itself for
 breadth-first search and an int64 heap otherwise; duplicates are found in
-an open-addressing table. The kernel runs a bounded chunk of expansions and
-returns, so the Python side can check the deadline, the stop flag and the
-memory budget, grow the arrays, and report progress between chunks.
+an open-addressing table (store.py). The kernel runs a bounded chunk of
+expansions and returns, so the Python side can check the deadline, the stop
+flag and the memory budget, grow the arrays, and report progress between
+chunks.
+
+Most of a search's time goes to waiting for memory: the table and the
+states are far larger than the caches. An expansion therefore makes all its
+children before it looks any of them up, and breadth-first search makes the
+next node's children before it looks up the last node's, so the loads they
+need overlap. Breadth-first search evaluates h_GD (it only prunes with it)
+just for children where a bond may have formed.
 """
 
 from __future__ import annotations
@@ -719,6 +727,7 @@ class Search:
         return int(self.sc[HEAPSIZE])
 
     def best_h(self) -> int | None:
+        """The smallest h of a stored node (bfs: of the root and the children it evaluated)."""
         v = int(self.sc[BEST_H])
         return None if v >= 2**40 else v
 
