@@ -28,11 +28,13 @@ from .shorten import shorten_budget
 #: Seconds assumed for sharing out time when the caller gave no deadline.
 NOMINAL = 60.0
 #: Shortening after a plan is found takes at most this many times the
-#: planning time, and at least SHORTEN_MIN seconds (within its share).
+#: planning time, and at least SHORTEN_MIN seconds for plans of LONG_PLAN
+#: steps or more, REFINE_MIN seconds for shorter ones (within its share,
+#: whatever the time limit: a longer limit does not make the answer slower).
 SHORTEN_FACTOR = 3.0
 SHORTEN_MIN = 0.5
-#: Plans of at least this many steps are the ones that cap applies to.
 LONG_PLAN = 500
+REFINE_MIN = 1.5
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:
@@ -106,12 +108,12 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
             keep_bound(out, bound)
             improve = bool(options.get("improve"))
             if options.get("shorten", True) or improve:
-                # shortening a long plan may not turn a fast answer into a
-                # slow one: it gets a few times the planning time (at least
-                # SHORTEN_MIN seconds) and no other planner's plans; shorter
-                # plans keep their whole share
+                # shortening may not turn a fast answer into a slow one: it
+                # gets a few times the planning time (at least SHORTEN_MIN
+                # or REFINE_MIN seconds); long plans get no other planner's
+                # plans
                 long = len(out.moves) >= LONG_PLAN
-                cap = max(SHORTEN_MIN, SHORTEN_FACTOR * limits.elapsed()) if long else None
+                cap = max(SHORTEN_MIN if long else REFINE_MIN, SHORTEN_FACTOR * limits.elapsed())
                 budget = shorten_budget(limits, cap=cap)
                 if budget >= 0.05 or improve:
                     refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), label,

@@ -142,8 +142,8 @@ def refine(
     ref = Refiner(instance, result, limits, report=improve)
     sub = limits.sub(limits.remaining() if improve else budget)
     sub.max_nodes = None
-    ref.offer(ref.polish(result.moves, sub))
     ref.exact(EXACT_FIRST, sub)
+    ref.offer(ref.polish(result.moves, sub))
     if others:
         ref.alternatives(run, used, sub)
     seconds = EXACT_FIRST
