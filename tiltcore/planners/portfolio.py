@@ -7,11 +7,11 @@ in milliseconds, and a short GGD run after it catches small cases no
 building order covers; without one, MMPT does best by far. The last
 planner is always a complete search with all the time left, so an instance
 can also be proved infeasible. The first verified plan wins and, time
-permitting, is shortened; a short one also gets an exact search from the
-start capped at its length (shorten.py). With the option ``improve``, the
-shortening goes on until the time limit and reports each shorter plan.
+permitting, is refined (refine.py: an exact search capped at its length,
+shortening, other planners' plans). With the option ``improve``, the
+refinement goes on until the time limit and reports each shorter plan.
 The result's ``lower_bound`` is the best one its members and the
-shortening proved.
+refinement proved.
 """
 
 from __future__ import annotations

@@ -3,22 +3,23 @@
 One plan's shortening (shorten.py) stops where its windows stop finding
 shortcuts, and plans of one planner share its habits: incremental
 construction brings tiles one at a time where a shortest plan moves them
-together. So, while time allows and the plan is not proved shortest:
+together. So, in this order, while time allows and the plan is not proved
+shortest:
 
-1. the shortening passes are repeated while they find something;
-2. a short plan gets an exact search from the start, capped at its length
+1. a short plan gets an exact search from the start, capped at its length
    (A* on the consistent h_GD): on small instances it finds a shortest plan
    or proves the one at hand shortest within a fraction of a second;
-3. cheap planners of another kind plan again (greedy search, RRT, the
-   other incremental variants), each plan is shortened in turn, and the
+2. the shortening passes are repeated while they find something;
+3. cheap planners of another kind plan again (greedy search, the other
+   incremental variants, RRT), each plan is shortened in turn, and the
    shortest of all is kept.
 
-That is what ``auto`` does within its shortening share of the time. With
-``improve`` it goes on until the time limit: the window searches get more
-nodes whenever a round finds nothing, and exact searches of twice the
-length of the one before (the last one all that is left) follow each
-round; every shorter plan is sent as a progress report of phase
-``improve`` with its ``length``.
+That is what ``auto`` does within the seconds it gives refinement
+(portfolio.py). With ``improve`` it goes on until the time limit: the
+window searches get more nodes whenever a round finds nothing, and exact
+searches of twice the length of the one before (the last one all that is
+left) follow each round; every shorter plan is sent as a progress report
+of phase ``improve`` with its ``length``.
 """
 
 from __future__ import annotations
@@ -127,7 +128,7 @@ def refine(
     instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: float, improve: bool = False,
     others: bool = True,
 ) -> None:
-    """Shorten a solved ``result`` in place (module docstring, steps 1-3), for at most ``budget`` seconds.
+    """Shorten a solved ``result`` in place (module docstring, steps 1-3) for at most ``budget`` seconds.
 
     ``run`` plans with another planner, ``used`` names the one that made the
     plan; ``others`` False leaves out step 3. With ``improve``, the steps go
