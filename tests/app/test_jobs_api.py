@@ -39,6 +39,18 @@ def test_a_job_result_says_no_plan_is_shorter_than_an_optimal_one(client):
     assert job["status"] == "solved" and job["result"]["lower_bound"] == job["result"]["length"] == 1
 
 
+def test_an_improving_job_keeps_each_shorter_plan_in_its_progress(client, instances_dir):
+    # mmpt's plan is more than twice the optimum (49), which gd proves in well under a second
+    doc = json.loads((instances_dir / "p1" / "cave_3_40_1_2_notfixed_1.json").read_text())
+    bid = create_board(client, doc)
+    job = wait_job(client, submit(client, bid, planner="auto", timeout_s=10, options={"improve": True})["id"])
+    assert job["status"] == "solved", job
+    snaps = client.get(f"/api/jobs/{job['id']}/progress").json()["snapshots"]
+    lengths = [s["length"] for s in snaps if s["phase"] == "improve"]
+    assert len(lengths) >= 2 and all(a > b for a, b in zip(lengths, lengths[1:]))
+    assert lengths[-1] == job["result"]["length"] == job["result"]["lower_bound"] == 49
+
+
 def test_default_planner_is_used_when_none_is_named(client):
     bid = create_board(client, tiny_doc())
     job = submit(client, bid)

@@ -156,7 +156,10 @@ class LocalPool:
         for key, run in list(self.runs.items()):
             reports = run.poll()
             if reports:
-                news.append(RunEvent("progress", key, progress=reports[-1]))
+                # the latest report stands for the others, but each shorter
+                # plan an improving run found (a report with a length) is news
+                kept = [r for r in reports[:-1] if r.get("length") is not None] + [reports[-1]]
+                news.extend(RunEvent("progress", key, progress=r) for r in kept)
             if run.done:
                 del self.runs[key]
                 news.append(RunEvent("done", key, outcome=run.outcome))
