@@ -501,7 +501,8 @@ class Session:
         self._load_plan(plan)
 
     def _show_job(self, job_id: str, job: dict) -> None:
-        """The job's live status: state, time, nodes, best heuristic value, progress bar."""
+        """The job's live status: state, time, nodes, best heuristic value, best plan so far, progress bar;
+        a solved job's length with what its lower bound says of it."""
         status = str(job.get("status", "?"))
         prog = job.get("progress") or {}
         result = job.get("result") or {}
@@ -520,8 +521,12 @@ class Session:
             bits.append(f"{int(nodes):,} nodes")
         if prog.get("best_h") is not None and status not in TERMINAL:
             bits.append(f"best h {html.escape(str(prog['best_h']))}")
+        if prog.get("length") is not None and status not in TERMINAL:
+            bits.append(f"best plan {int(prog['length'])} steps")
         if status == "solved" and result.get("length") is not None:
-            bits.append(f"{result['length']} steps")
+            bound = result.get("lower_bound")
+            bits.append(f"{result['length']} steps" + (" (shortest)" if bound == result["length"] else
+                                                         f" (none under {bound})" if bound is not None else ""))
         reason = job.get("reason") or result.get("reason")
         if reason and status != "solved" and str(reason) != status:
             bits.append(html.escape(str(reason)))
