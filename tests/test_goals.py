@@ -210,10 +210,15 @@ def test_a_step_ends_when_s_has_grown_into_the_next_prefix() -> None:
         assert Steps(inst, h).h(xy, [(0, 0)], [(1, 0)], {(0, 0): KA, (1, 0): KB}) == 0
 
 
-def test_a_second_polyomino_prunes_the_step() -> None:
+@pytest.mark.parametrize(("spares", "want"), [(False, PRUNED), (True, 0)])
+def test_a_second_polyomino_prunes_the_step_unless_spare_tiles_may_bond(spares: bool, want: int) -> None:
+    # two A-B dominoes: by the paper's rule the second one prunes; with the two spare
+    # tiles allowed to bond aside, either domino is the first step done
     xy = [(2, 2), (3, 2), (0, 3), (1, 3)]
     inst = row_instance([(KA, xy[0]), (KB, xy[1]), (KA, xy[2]), (KB, xy[3])], [(0, 0), (1, 0)])
-    assert Steps(inst, "mmp").h(xy, [(0, 0)], [(1, 0)], {(0, 0): KA, (1, 0): KB}) == PRUNED
+    steps = Steps(inst, "mmp")
+    steps.builder.spares = spares
+    assert steps.h(xy, [(0, 0)], [(1, 0)], {(0, 0): KA, (1, 0): KB}) == want
 
 
 @pytest.mark.parametrize(("third", "want"), [((3, 2), 0), ((1, 3), PRUNED)])
@@ -225,6 +230,46 @@ def test_s_may_grow_only_into_the_next_prefix(third, want: int) -> None:
                     ((0, 0), (1, 0), (2, 0)))
     kinds = {c: ALL_A for c in inst.target}
     assert Steps(inst, "mmp").h(xy, [(0, 0), (1, 0)], [(2, 0)], kinds) == want
+
+
+def spare_instance(xy: list[tuple[int, int]]) -> Instance:
+    """All-A tiles at ``xy`` on an open 6x4 board, X the top row's first four cells."""
+    return Instance(Board.open(6, 4), tuple(Tile(x, y, ALL_A) for x, y in xy), GlueRules.of([("A", "A")]),
+                    ((0, 0), (1, 0), (2, 0), (3, 0)))
+
+
+def spare_h(xy: list[tuple[int, int]], spares: bool = True) -> int:
+    """Root value of the step adding X's fourth cell to the row of three at the bottom left."""
+    inst = spare_instance(xy)
+    steps = Steps(inst, "mmp")
+    steps.builder.spares = spares
+    return steps.h(xy, inst.target[:3], inst.target[3:], {c: ALL_A for c in inst.target})
+
+
+S3 = [(0, 3), (1, 3), (2, 3)]
+
+
+@pytest.mark.parametrize(("single", "spares", "pruned"), [(True, True, False), (False, True, True), (True, False, True)])
+def test_spare_tiles_may_bond_aside_while_enough_single_tiles_are_left(single: bool, spares: bool, pruned: bool) -> None:
+    # S = the row of three at the bottom left; two spare tiles bonded at (4,0)-(5,0). X
+    # needs one more tile: with a single tile left at (4,2) the step goes on; without one,
+    # or with the paper's rule of one polyomino only, it is pruned
+    xy = S3 + [(4, 0), (5, 0)] + ([(4, 2)] if single else [])
+    assert (spare_h(xy, spares) == PRUNED) == pruned
+
+
+def test_either_of_two_polyominoes_shaped_like_s_may_grow() -> None:
+    # a second row of three at the top: the tile at (5,0) joins it at (4,0) in one step,
+    # while the row at the bottom left needs it at (3,3), five cells away
+    near = spare_h(S3 + [(1, 0), (2, 0), (3, 0), (5, 0)])
+    far = spare_h(S3 + [(5, 0), (5, 2)])
+    assert near == 1
+    assert far > near
+
+
+def test_a_spare_polyomino_that_takes_a_needed_tile_prunes_the_step() -> None:
+    # X needs four tiles of the one kind; S has three, the others are bonded aside
+    assert spare_h(S3 + [(3, 0), (4, 0)]) == PRUNED
 
 
 def test_s_that_can_no_longer_reach_its_place_prunes_the_step() -> None:

@@ -41,7 +41,7 @@ Goal = namedtuple(
     "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
     "d_area thresh weight dfp pair need2_lo need2_hi dest2_off dfp2 dmaps dkeys scale "
     "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap "
-    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need",
+    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need spare left sub_rel sub_kinds",
 )
 
 #: The same fields as a distinct type: searches for "X assembled" on h_GD get
@@ -78,7 +78,8 @@ def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> 
         need2_lo=0, need2_hi=0, dest2_off=0, dfp2=i32, dmaps=i16, dkeys=np.full(1, -1, np.int64), scale=1,
         cfg_state=np.zeros(1, dtype), cfg_dist=i16, cfg_kmin=i16, cfg_occ=i32, cfg_label=i32, fcap=fcap,
         n_alt=0, alt_dest=i64, alt_rel=np.zeros((1, 1), np.int64), alt_kinds=np.zeros((1, 1), np.int64),
-        alt_reach=np.zeros((1, 1), np.int32), alt_need=np.zeros((1, 2), np.int64),
+        alt_reach=np.zeros((1, 1), np.int32), alt_need=np.zeros((1, 2), np.int64), spare=False, left=i64,
+        sub_rel=i64, sub_kinds=i64,
     )
 
 
@@ -263,11 +264,11 @@ def tile_bound(t, x, hmode, dfp, d_area, thresh, weight, pw):
 
 
 @njit(cache=True, inline="always")
-def _partner_bound(pos, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw):
-    """The smallest :func:`tile_bound` over the partners of first tile ``i`` (destination ``x``)."""
+def _partner_bound(pos, labels, psize, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw):
+    """The smallest :func:`tile_bound` over the single partners of first tile ``i`` (destination ``x``)."""
     lb = INF
     for j in range(need_lo, need_hi):
-        if j != i:
+        if j != i and psize[labels[j]] == 1:
             v = tile_bound(pos[j], x, hmode, dfp, d_area, thresh, weight, pw)
             if v < lb:
                 lb = v
@@ -324,8 +325,27 @@ def matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_re
     return -1
 
 
+@njit(cache=True)
+def enough_singles(labels, psize, kind, left):
+    """True if at least ``left[k]`` single tiles of each kind k remain.
+
+    Tiles of one kind are contiguous (the groups of the compiled instance).
+    """
+    k = -1
+    c = 0
+    for i in range(kind.shape[0]):
+        if kind[i] != k:
+            if k >= 0 and c < left[k]:
+                return False
+            k = kind[i]
+            c = 0
+        if psize[labels[i]] == 1:
+            c += 1
+    return k < 0 or c >= left[k]
+
+
 @njit(cache=True, inline="always")
-def alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
+def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
               dkeys, pw, alt_dest, alt_need, best):
     """The smallest step heuristic over every alternative destination (see :func:`step_value`).
 
@@ -340,7 +360,7 @@ def alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_are
             x = anchor + alt_dest[k]
             lb = INF
             for i in range(lo, hi):
-                if labels[i] != s:
+                if labels[i] != s and psize[labels[i]] == 1:
                     v = tile_bound(pos[i], x, hmode, dfp, d_area, thresh, weight, pw)
                     if v < lb:
                         lb = v
@@ -350,20 +370,21 @@ def alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_are
             if needs_row(hmode, d_area, thresh, x):
                 row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
             for i in range(lo, hi):
-                if labels[i] != s:
+                if labels[i] != s and psize[labels[i]] == 1:
                     v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
                     if v < best:
                         best = v
         else:
             for f in range(G.first_lo, G.first_hi):
                 x = pos[f] + alt_dest[k]
-                if _partner_bound(pos, f, x, lo, hi, hmode, dfp, d_area, thresh, weight, pw) >= best:
+                if psize[labels[f]] != 1 or _partner_bound(pos, labels, psize, f, x, lo, hi, hmode, dfp, d_area,
+                                                           thresh, weight, pw) >= best:
                     continue
                 row = -1
                 if needs_row(hmode, d_area, thresh, x):
                     row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
                 for j in range(lo, hi):
-                    if j != f:
+                    if j != f and psize[labels[j]] == 1:
                         v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
                         if v < best:
                             best = v
@@ -381,8 +402,9 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
     next prefix of the building order, which ends the step (terminal). h is
     the smallest step heuristic over the tiles of the needed kind outside S.
     Without a seed, S and the grown polyomino must still be able to slide
-    into their place in X. Only scalars are read from the goal ``G``; its
-    arrays come as arguments, so no reference counts change per node.
+    into their place in X; with ``G.spare`` other polyominoes may stand
+    aside (:func:`spare_value`). Only scalars are read from the goal ``G``;
+    its arrays come as arguments, so no reference counts change per node.
 
     With ``G.n_alt`` > 0 (no seed), S may grow at any of several cells
     (``alt_*``: the offset of each from S's anchor, the grown shape, its
@@ -390,6 +412,10 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
     reaches first; h is the smallest over all of them.
     """
     group_cells(pos, labels, count, psize, pstart, pcells)
+    if not seeded and G.spare:
+        return spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcells, queue,
+                           next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dmaps, dkeys,
+                           alt_dest, alt_rel, alt_kinds, alt_reach, alt_need)
     m = G.m
     hmode = G.hmode
     s = -1
@@ -404,8 +430,6 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
                 if s >= 0:
                     return PRUNED, 0, False
                 s = p
-    thresh = G.thresh
-    weight = G.weight
     pw = offs[2]
     best = INF
     if s >= 0:
@@ -445,66 +469,154 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             return left, 0, left == 0
         if not seeded and m > 1 and sub_reach[anchor] < 0:
             return PRUNED, 0, False
-        if G.n_alt > 0:
-            best = alt_value(pos, labels, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
-                             weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
-            if best >= INF:
-                return PRUNED, 0, False
-            return key_h(best * G.scale), 0, False
-        x = anchor + G.dest_off
-        row = -1
-        if needs_row(hmode, d_area, thresh, x):
-            row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-        for i in range(G.need_lo, G.need_hi):
-            if labels[i] != s:
-                v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                if v < best:
-                    best = v
+        best = grow_value(pos, labels, psize, s, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+                          alt_dest, alt_need, pw)
     else:
         if m > 1:
             return PRUNED, 0, False
-        if G.n_alt > 0:
-            best = alt_value(pos, labels, -1, 0, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
-                             weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
-            if best >= INF:
-                return PRUNED, 0, False
-            return key_h(best * G.scale), 0, False
-        # The first step: any two free tiles of the two kinds may pair up.
-        # A distance row per first tile is a board-wide search on a cache
-        # miss, so a first tile is only looked at closely when a lower
-        # bound of its best partner's value beats the best so far (the
-        # result is the same minimum), the most promising one first.
-        first_lo = G.first_lo
-        first_hi = G.first_hi
-        need_lo = G.need_lo
-        need_hi = G.need_hi
-        dest_off = G.dest_off
-        lead = -1
-        lead_lb = INF
-        for i in range(first_lo, first_hi):
-            lb = _partner_bound(pos, i, pos[i] + dest_off, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw)
-            if lb < lead_lb:
-                lead_lb = lb
-                lead = i
-        if lead >= 0:
-            for k in range(first_lo - 1, first_hi):
-                i = lead if k < first_lo else k
-                if k >= first_lo and (k == lead or best <= lead_lb):
-                    continue
-                x = pos[i] + dest_off
-                if k >= first_lo and _partner_bound(pos, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh, weight, pw) >= best:
-                    continue
-                row = -1
-                if needs_row(hmode, d_area, thresh, x):
-                    row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-                for j in range(need_lo, need_hi):
-                    if j != i:
-                        v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                        if v < best:
-                            best = v
+        best = first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+                           alt_need, pw)
     if best >= INF:
         return PRUNED, 0, False
     return key_h(best * G.scale), 0, False
+
+
+@njit(cache=True)
+def spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcells, queue,
+                next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dmaps, dkeys,
+                alt_dest, alt_rel, alt_kinds, alt_reach, alt_need):
+    """:func:`step_value` without a seed where tiles X does not need may bond aside.
+
+    Any polyomino that is the next prefix (and can still slide into X) ends
+    the step. Otherwise S is any polyomino of ``G.m`` tiles shaped like the
+    current prefix (``G.sub_rel``, ``G.sub_kinds``) that can still slide into
+    X, h the smallest over them; every other polyomino is spare, allowed
+    while single tiles of each kind are left for the cells still to build
+    (``G.left``). With spare tiles a second polyomino no longer dooms a
+    step: it costs tiles the order can do without.
+    """
+    m = G.m
+    hmode = G.hmode
+    grown = m + 1
+    bonded = 0
+    for p in range(count):
+        if psize[p] < 2:
+            continue
+        bonded += 1
+        if hmode != SLIDE and psize[p] == grown:
+            lo = pstart[p]
+            anchor = pcells[lo]
+            if G.n_alt > 0:
+                if matching_alternative(pos, kind, pcells, lo, grown, alt_rel, alt_kinds, alt_reach, G.n_alt, False) >= 0:
+                    return 0, 0, True
+            elif next_reach[anchor] >= 0 and is_prefix_shape(pos, kind, pcells, lo, grown, next_rel, next_kinds):
+                return 0, 0, True
+    if bonded > (1 if m > 1 else 0) and not enough_singles(labels, psize, kind, G.left):
+        return PRUNED, 0, False
+    pw = offs[2]
+    best = INF
+    if m == 1:
+        best = first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+                           alt_need, pw)
+    else:
+        sub_rel = G.sub_rel
+        sub_kinds = G.sub_kinds
+        for p in range(count):
+            if psize[p] != m:
+                continue
+            lo = pstart[p]
+            anchor = pcells[lo]
+            if not is_prefix_shape(pos, kind, pcells, lo, m, sub_rel, sub_kinds):
+                continue
+            if hmode == SLIDE:
+                v = np.int64(next_reach[anchor])
+            elif sub_reach[anchor] < 0:
+                continue
+            else:
+                v = grow_value(pos, labels, psize, p, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+                               alt_dest, alt_need, pw)
+            if 0 <= v < best:
+                best = v
+    if best >= INF:
+        return PRUNED, 0, False
+    if hmode == SLIDE:
+        return best, 0, best == 0
+    return key_h(best * G.scale), 0, False
+
+
+@njit(cache=True, inline="always")
+def grow_value(pos, labels, psize, s, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+               alt_need, pw):
+    """The smallest step heuristic for growing polyomino ``s`` (first cell ``anchor``) by a single tile."""
+    hmode = G.hmode
+    thresh = G.thresh
+    weight = G.weight
+    best = INF
+    if G.n_alt > 0:
+        return alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+                         weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
+    x = anchor + G.dest_off
+    row = -1
+    if needs_row(hmode, d_area, thresh, x):
+        row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+    for i in range(G.need_lo, G.need_hi):
+        if labels[i] != s and psize[labels[i]] == 1:
+            v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+            if v < best:
+                best = v
+    return best
+
+
+@njit(cache=True, inline="always")
+def first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest, alt_need, pw):
+    """The smallest step heuristic of the first step, where any two single tiles of the two kinds may pair up.
+
+    A distance row per first tile is a board-wide search on a cache miss,
+    so a first tile is only looked at closely when a lower bound of its
+    best partner's value beats the best so far (the result is the same
+    minimum), the most promising one first.
+    """
+    hmode = G.hmode
+    thresh = G.thresh
+    weight = G.weight
+    best = INF
+    if G.n_alt > 0:
+        return alt_value(pos, labels, psize, -1, 0, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+                         weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
+    first_lo = G.first_lo
+    first_hi = G.first_hi
+    need_lo = G.need_lo
+    need_hi = G.need_hi
+    dest_off = G.dest_off
+    lead = -1
+    lead_lb = INF
+    for i in range(first_lo, first_hi):
+        if psize[labels[i]] != 1:
+            continue
+        lb = _partner_bound(pos, labels, psize, i, pos[i] + dest_off, need_lo, need_hi, hmode, dfp, d_area, thresh,
+                            weight, pw)
+        if lb < lead_lb:
+            lead_lb = lb
+            lead = i
+    if lead < 0:
+        return best
+    for k in range(first_lo - 1, first_hi):
+        i = lead if k < first_lo else k
+        if k >= first_lo and (k == lead or best <= lead_lb or psize[labels[i]] != 1):
+            continue
+        x = pos[i] + dest_off
+        if k >= first_lo and _partner_bound(pos, labels, psize, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh,
+                                            weight, pw) >= best:
+            continue
+        row = -1
+        if needs_row(hmode, d_area, thresh, x):
+            row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+        for j in range(need_lo, need_hi):
+            if j != i and psize[labels[j]] == 1:
+                v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+                if v < best:
+                    best = v
+    return best
 
 
 @njit(cache=True)

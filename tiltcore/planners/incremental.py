@@ -9,7 +9,10 @@ are skipped), then the next tiling. Without a seed, the finished polyomino
 finally slides onto X.
 
 Tiles of one kind are interchangeable, so a step adds *any* tile of the
-needed kind; its heuristic is the smallest over the candidates.
+needed kind; its heuristic is the smallest over the candidates. Without a
+seed and with tiles to spare, option ``spares`` lets tiles bond aside
+while enough single tiles of every kind are left (engine/goals.py,
+``spare_value``), instead of pruning every second polyomino.
 """
 
 from __future__ import annotations
@@ -104,6 +107,9 @@ class Builder:
         #: Without a seed, let one step grow S at any of several cells
         #: (option step_multi; off, each step adds one given cell, as in the paper).
         self.multi = False
+        #: Without a seed, let tiles X does not need bond aside while S grows
+        #: (option spares; off, every second polyomino prunes, as in the paper).
+        self.spares = False
 
     # -- per-instance tables -----------------------------------------------------------------
     def _area(self) -> None:
@@ -152,7 +158,8 @@ class Builder:
         anchor = int(sub[0])
         base = Gl.empty_goal(Gl.STEP, a.dtype)._replace(
             m=m, d_area=self.d_area, thresh=THRESHOLD, weight=self.area_size, dmaps=self.dmaps, dkeys=self.dkeys,
-            scale=self.scale,
+            scale=self.scale, spare=bool(self.spares), left=self._left(placed, kinds), sub_rel=sub - anchor,
+            sub_kinds=np.array([kinds[c] for c in sub], np.int64),
         )
         if not new:
             rel = sub - anchor
@@ -183,6 +190,18 @@ class Builder:
         else:
             goal = goal._replace(sub_reach=translation_distance(sub - anchor, m, anchor, a.blocked, a.offs))
         return goal._replace(next_reach=translation_distance(next_rel, len(nxt), int(nxt[0]), a.blocked, a.offs))
+
+    def _left(self, placed: list[int], kinds: dict[int, int]) -> np.ndarray:
+        """How many single tiles of each kind the cells of X besides S still need.
+
+        In the first step S is itself a single tile, so it counts too.
+        """
+        left = np.zeros(max(1, len(self.a.kind_glues)), np.int64)
+        done = set(placed) if len(placed) > 1 else set()
+        for c, k in kinds.items():
+            if c not in done:
+                left[k] += 1
+        return left
 
     def _dfp_map(self, state: np.ndarray, need: int, x: int) -> np.ndarray:
         """Distances to the fixed destination ``x`` around the seed's polyomino (DFP, Sec. III-B.3)."""
@@ -531,6 +550,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
     builder.multi = bool(options.get("step_multi", False))
+    builder.spares = bool(options.get("spares", False) and not builder.seed and builder.a.n > len(builder.a.target_cells))
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)
     return result

@@ -52,13 +52,14 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # plans on p1) and steps that may add any next cell each solve p3
     # instances the other does not (maze_20_120_0_5 and cave_25_80_0_3); mmp solves some large
     # boards where mmpt's pull towards the target area crowds the tiles
-    # (p2's cave_10_120_3_3 and cave_13_120_5_5); ggd stays last as the
-    # complete search
-    return [("mmpt", 0.4), ("mmpt:multi", 0.5), ("mmp", 0.8), ("ggd", 1.0)]
+    # (p2's cave_10_120_3_3 and cave_13_120_5_5), and with spare tiles
+    # allowed to bond aside also p3's cave_20_160_10_3 (mmpt with them
+    # loses cave_30_120_10_5); ggd stays last as the complete search
+    return [("mmpt", 0.4), ("mmpt:multi", 0.5), ("mmp:spares", 0.8), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
-VARIANTS = {"multi": {"step_multi": True}}
+VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
 
 
 def member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
