@@ -10,6 +10,8 @@ from tiltcore.model import Board, GlueRules, Instance, Tile
 from tiltcore.sim import verify
 
 INCREMENTAL = ("mmp", "mmpt", "dfp")
+#: Each planner as auto runs it: the three, and mmp with spare tiles bonding aside.
+RUNS = [(name, {}) for name in INCREMENTAL] + [("mmp", {"spares": True})]
 SMALL = [i for i in TINY if len(i.target) > 1]
 
 
@@ -25,10 +27,10 @@ GIVE_UP_REASON = "no building order could be realised on this board"
 @pytest.mark.parametrize("inst", SMALL, ids=[i.name for i in SMALL])
 def test_plans_verify_and_infeasible_is_never_wrong(inst: Instance) -> None:
     best = brute_force(inst)
-    for name in INCREMENTAL:
+    for name, options in RUNS:
         if name == "dfp" and not inst.has_seed:
             continue
-        r = planners.solve(inst, name, timeout=20)
+        r = planners.solve(inst, name, timeout=20, options=options)
         if inst.name in GIVES_UP:
             assert (r.status, r.reason, r.moves) == ("failed", GIVE_UP_REASON, ""), (name, r)
         elif best is None:

@@ -48,14 +48,14 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if seeds > 1:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not. Steps that add one given cell (shorter
-    # plans on p1) and steps that may add any next cell each solve p3
-    # instances the other does not (maze_20_120_0_5 and cave_25_80_0_3); mmp solves some large
-    # boards where mmpt's pull towards the target area crowds the tiles
-    # (p2's cave_10_120_3_3 and cave_13_120_5_5), and with spare tiles
-    # allowed to bond aside also p3's cave_20_160_10_3 (mmpt with them
-    # loses cave_30_120_10_5); ggd stays last as the complete search
-    return [("mmpt", 0.4), ("mmpt:multi", 0.5), ("mmp:spares", 0.8), ("ggd", 1.0)]
+    # in 10 s that mmpt did not. mmp solves some large boards where mmpt's
+    # pull towards the target area crowds the tiles, fastest with spare
+    # tiles allowed to bond aside (p2's cave_10_120_3_3, p3's
+    # cave_20_160_10_3; mmpt with them loses p3's cave_30_120_10_5). Steps
+    # that may add any next cell have solved p3 instances one cell per step
+    # did not (maze_20_120_0_5, cave_25_80_0_3) when time was short; ggd
+    # stays last as the complete search
+    return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
