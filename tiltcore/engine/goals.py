@@ -345,6 +345,21 @@ def enough_singles(labels, psize, kind, left):
 
 
 @njit(cache=True, inline="always")
+def singles_h(pos, labels, psize, s, skip, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area, thresh, weight,
+              dmaps, dkeys, pw, best):
+    """The least of ``best`` and the step values towards ``x`` of the single tiles in ``lo:hi`` (not ``skip``, not in ``s``)."""
+    row = -1
+    if needs_row(hmode, d_area, thresh, x):
+        row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+    for i in range(lo, hi):
+        if i != skip and labels[i] != s and psize[labels[i]] == 1:
+            v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
+            if v < best:
+                best = v
+    return best
+
+
+@njit(cache=True, inline="always")
 def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
               dkeys, pw, alt_dest, alt_need, best):
     """The smallest step heuristic over every alternative destination (see :func:`step_value`).
@@ -366,28 +381,16 @@ def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp
                         lb = v
             if lb >= best:
                 continue
-            row = -1
-            if needs_row(hmode, d_area, thresh, x):
-                row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-            for i in range(lo, hi):
-                if labels[i] != s and psize[labels[i]] == 1:
-                    v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                    if v < best:
-                        best = v
+            best = singles_h(pos, labels, psize, s, -1, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area, thresh,
+                             weight, dmaps, dkeys, pw, best)
         else:
             for f in range(G.first_lo, G.first_hi):
                 x = pos[f] + alt_dest[k]
                 if psize[labels[f]] != 1 or _partner_bound(pos, labels, psize, f, x, lo, hi, hmode, dfp, d_area,
                                                            thresh, weight, pw) >= best:
                     continue
-                row = -1
-                if needs_row(hmode, d_area, thresh, x):
-                    row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-                for j in range(lo, hi):
-                    if j != f and psize[labels[j]] == 1:
-                        v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                        if v < best:
-                            best = v
+                best = singles_h(pos, labels, psize, -1, f, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area,
+                                 thresh, weight, dmaps, dkeys, pw, best)
     return best
 
 
@@ -555,16 +558,8 @@ def grow_value(pos, labels, psize, s, anchor, G, blocked, offs, queue, d_area, d
     if G.n_alt > 0:
         return alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
                          weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
-    x = anchor + G.dest_off
-    row = -1
-    if needs_row(hmode, d_area, thresh, x):
-        row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-    for i in range(G.need_lo, G.need_hi):
-        if labels[i] != s and psize[labels[i]] == 1:
-            v = tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-            if v < best:
-                best = v
-    return best
+    return singles_h(pos, labels, psize, s, -1, anchor + G.dest_off, G.need_lo, G.need_hi, hmode, blocked, offs,
+                     queue, dfp, d_area, thresh, weight, dmaps, dkeys, pw, best)
 
 
 @njit(cache=True, inline="always")
@@ -608,14 +603,8 @@ def first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps,
         if k >= first_lo and _partner_bound(pos, labels, psize, i, x, need_lo, need_hi, hmode, dfp, d_area, thresh,
                                             weight, pw) >= best:
             continue
-        row = -1
-        if needs_row(hmode, d_area, thresh, x):
-            row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
-        for j in range(need_lo, need_hi):
-            if j != i and psize[labels[j]] == 1:
-                v = tile_h(pos[j], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw)
-                if v < best:
-                    best = v
+        best = singles_h(pos, labels, psize, -1, i, x, need_lo, need_hi, hmode, blocked, offs, queue, dfp, d_area,
+                         thresh, weight, dmaps, dkeys, pw, best)
     return best
 
 
