@@ -24,15 +24,19 @@ def tiny_instances() -> tuple[Instance, Instance]:
 
 
 def warm(names: Iterable[str] | None = None, budget: float | None = None) -> float:
-    """Run planners (every one by default) on the tiny instances they take.
+    """Run planners (every built-in one by default) on the tiny instances they take.
 
     Returns the seconds it took: compiling on a fresh install, loading the
-    cached kernels afterwards. ``auto`` runs the others, so it warms them all.
+    cached kernels afterwards. ``auto`` runs the others, so it warms every
+    built-in planner; plugins' planners only when named, since nothing
+    promises that one keeps its deadline.
     ``budget`` stops warming further planners once that many seconds passed.
     """
     from . import planners
 
-    names = list(planners.names() if names is None or "auto" in names else names)
+    if names is None or "auto" in names:
+        names = [n for n in planners.names() if planners.get(n).fn.__module__.startswith(f"{__package__}.")]
+    names = list(names)
     free, seeded = tiny_instances()
     start = time.perf_counter()
     for name in names:
