@@ -347,7 +347,10 @@ def enough_singles(labels, psize, kind, left):
 @njit(cache=True, inline="always")
 def singles_h(pos, labels, psize, s, skip, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area, thresh, weight,
               dmaps, dkeys, pw, best):
-    """The least of ``best`` and the step values towards ``x`` of the single tiles in ``lo:hi`` (not ``skip``, not in ``s``)."""
+    """The least of ``best`` and the step values towards ``x`` of the single tiles in ``lo:hi``.
+
+    Tile ``skip`` and the tiles of polyomino ``s`` are left out.
+    """
     row = -1
     if needs_row(hmode, d_area, thresh, x):
         row = distance_row(dmaps, dkeys, blocked, offs, x, queue)

@@ -550,7 +550,8 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
     builder.multi = bool(options.get("step_multi", False))
-    builder.spares = bool(options.get("spares", False) and not builder.seed and builder.a.n > len(builder.a.target_cells))
+    spare_tiles = builder.a.n > len(builder.a.target_cells)
+    builder.spares = bool(options.get("spares", False) and not builder.seed and spare_tiles)
     result = builder.solve(limits)
     maybe_shorten(instance, result, limits, options)
     return result
