@@ -8,6 +8,8 @@ import sqlite3
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -294,23 +296,17 @@ def test_a_schema_1_database_migrates(tmp_path: Path) -> None:
 # -- one port for the browser: the scene websocket through the API's port ----------------------
 
 
-def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: Path) -> None:
-    """With tokens, /viewer/ws refuses a browser without the cookie and passes the scene on with it."""
-    pytest.importorskip("viser")
-    import asyncio
+@contextmanager
+def guarded_viewer_service(tmp_path: Path) -> Iterator[tuple[int, object]]:
+    """A live service with tokens and the viewer, in a thread on loopback: ``(port, viewer)``."""
     import threading
 
     import uvicorn
-    import viser
-    from websockets.asyncio.client import connect
-    from websockets.exceptions import InvalidStatus
-
-    from app.viewer import page
 
     (tmp_path / "tokens").write_text(TOKENS)
-    port, scene_port = free_port(), free_port()
+    port = free_port()
     settings = Settings.from_env({}, db=tmp_path / "tilt.db", host="127.0.0.1", port=port, viewer=True,
-                                 viewer_port=scene_port, workers=1, api_tokens=tmp_path / "tokens")
+                                 viewer_port=free_port(), workers=1, api_tokens=tmp_path / "tokens")
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
@@ -321,7 +317,24 @@ def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: P
             if not thread.is_alive() or time.monotonic() > end:
                 pytest.fail("the service did not start")
             time.sleep(0.05)
-        viewer = app.state.ctx.links.viewer
+        yield port, app.state.ctx.links.viewer
+    finally:
+        server.should_exit = True
+        thread.join(30)
+
+
+def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: Path) -> None:
+    """With tokens, /viewer/ws refuses a browser without the cookie and passes the scene on with it."""
+    pytest.importorskip("viser")
+    import asyncio
+
+    import viser
+    from websockets.asyncio.client import connect
+    from websockets.exceptions import InvalidStatus
+
+    from app.viewer import page
+
+    with guarded_viewer_service(tmp_path) as (port, viewer):
         assert viewer is not None and viewer.port is not None
         # the scene server itself listens on loopback only
         assert viewer.server.get_host() in ("127.0.0.1", "localhost")
@@ -348,9 +361,6 @@ def test_the_scene_websocket_comes_through_the_api_port_with_a_token(tmp_path: P
         assert roles == ["read"]
         page_ok = httpx.get(f"http://127.0.0.1:{port}/viewer/board/1", cookies={"tilt_token": READ})
         assert page_ok.status_code == 200 and "/viewer/ws" in page_ok.text
-    finally:
-        server.should_exit = True
-        thread.join(30)
 
 
 @given(st.text(min_size=0, max_size=40))
@@ -414,27 +424,10 @@ def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: P
     if not chromium.exists():
         pytest.skip(f"{chromium} is missing (apt-get install chromium)")
     os.environ.setdefault("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
-    import threading
-
-    import uvicorn
     from playwright.sync_api import sync_playwright
 
-    (tmp_path / "tokens").write_text(TOKENS)
-    port = free_port()
-    settings = Settings.from_env({}, db=tmp_path / "tilt.db", host="127.0.0.1", port=port, viewer=True,
-                                 viewer_port=free_port(), workers=1, api_tokens=tmp_path / "tokens")
-    app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    try:
-        end = time.monotonic() + 60
-        while not server.started:
-            if not thread.is_alive() or time.monotonic() > end:
-                pytest.fail("the service did not start")
-            time.sleep(0.05)
-        viewer = app.state.ctx.links.viewer
+    with guarded_viewer_service(tmp_path) as (port, viewer):
+        url = f"http://127.0.0.1:{port}"
         bid = httpx.post(f"{url}/api/boards", json=tiny_doc(), headers=bearer(WRITE)).json()["id"]
 
         def session_after(known: set) -> object:
@@ -468,6 +461,3 @@ def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: P
                     ctx.close()
             finally:
                 browser.close()
-    finally:
-        server.should_exit = True
-        thread.join(30)
