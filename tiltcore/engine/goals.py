@@ -35,6 +35,8 @@ H_SOFT_CAP = 30000
 #: into [KEY_KNEE, 2 * KEY_KNEE) by :func:`key_h`.
 KEY_KNEE = 16384
 INF = np.int64(1 << 40)
+#: A goal's fcap when no plan length caps the search.
+NO_FCAP = 1 << 40
 
 Goal = namedtuple(
     "Goal",
@@ -64,7 +66,7 @@ def _is_gd_goal(goal):
     return impl
 
 
-def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = 1 << 40) -> Goal:
+def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = NO_FCAP) -> Goal:
     """A goal with placeholder arrays (typed like real ones) for searches that need none.
 
     Mode GD gives a :data:`GoalGD`; real goals replace fields (``_replace``).

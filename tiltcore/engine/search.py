@@ -100,6 +100,8 @@ def new_caches(a: Arrays, bits: int = 16, pool: int | None = None) -> Caches:
 
 NODE_BITS = np.int64(28)
 NODE_MASK = np.int64((1 << 28) - 1)
+#: Bit offset of f = g + h in an A* heap key (the lower bounds read it back).
+F_SHIFT = 44
 MAX_NODES = 1 << 28
 #: Room a chunk keeps free in the node arrays before an expansion: the four
 #: children of the expansion waiting for their lookups and the four of the next.
@@ -117,7 +119,7 @@ def _key(mode, g, h, aux, node):
     if mode == ASTAR:
         f = min(np.int64(g) + h, np.int64((1 << 19) - 1))
         hh = min(h, np.int64((1 << 16) - 1))
-        return (f << np.int64(44)) | (hh << NODE_BITS) | tie
+        return (f << np.int64(F_SHIFT)) | (hh << NODE_BITS) | tie
     a = min(np.int64(aux), np.int64((1 << 20) - 1))
     return (h << np.int64(48)) | (a << NODE_BITS) | tie
 

@@ -19,17 +19,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.arrays import Arrays
-from ..engine.goals import GD, empty_goal, is_gd_goal
+from ..engine.goals import GD, NO_FCAP, empty_goal, is_gd_goal
 from ..engine.heuristics import PRUNED
 from ..engine.search import (
-    ASTAR, BFS, HEAD, HEAPSIZE, NODES, Caches, Outcome, Problem, Search, Work, evaluate_root, make_problem, make_work,
-    new_caches,
+    ASTAR, BFS, F_SHIFT, HEAD, HEAPSIZE, NODES, Caches, Outcome, Problem, Search, Work, evaluate_root, make_problem,
+    make_work, new_caches,
 )
-
-#: Bit offset of f in an A* heap key (search._key).
-F_SHIFT = 44
-#: A goal's fcap at or above this means no cap (goals.empty_goal).
-NO_CAP = 1 << 39
 
 
 def h_gd(P: Problem, W: Work, C: Caches, pos: np.ndarray) -> int | None:
@@ -58,7 +53,7 @@ def search_bound(search: Search, out: Outcome) -> int | None:
     without one proves no plan at all (None).
     """
     fcap = int(search.G.fcap)
-    capped = search.mode == ASTAR and fcap < NO_CAP and not is_gd_goal(search.G)  # GoalGD ignores fcap
+    capped = search.mode == ASTAR and fcap < NO_FCAP and not is_gd_goal(search.G)  # GoalGD ignores fcap
     if out.status == "solved":
         return len(out.moves) if search.mode in (BFS, ASTAR) else start_bound(search)
     if out.status == "infeasible":
