@@ -9,8 +9,9 @@ from test_planners import TINY, brute_force
 
 from tiltcore import formats, planners
 from tiltcore.engine.arrays import compile_instance
+from tiltcore.engine.search import Search
 from tiltcore.planners.base import Limits
-from tiltcore.planners.bounds import instance_bound
+from tiltcore.planners.bounds import instance_bound, search_bound
 from tiltcore.planners.shorten import Shortener
 from tiltcore.result import Result
 from tiltcore.sim import verify
@@ -84,6 +85,35 @@ def test_the_exact_pass_finds_a_shortest_plan_and_proves_it(quick_optima) -> Non
     # given a shortest plan, it can only prove it so
     again = Shortener(inst)
     assert again.from_start(short, Limits(timeout=30)) == short and again.lower_bound == best
+
+
+@pytest.mark.parametrize("weight", [1.5, 3.0])
+def test_weighted_a_star_plans_replay_and_prove_only_the_start_bound(weight: float) -> None:
+    for inst, best in CASES:
+        a = compile_instance(inst)
+        search = Search(a, "astar", weight=weight)
+        out = search.run(Limits(timeout=30))
+        if best is None:
+            assert out.status == "infeasible", inst.name  # no cap: every configuration was reached
+            continue
+        assert out.status == "solved" and verify(inst, out.moves) and len(out.moves) >= best, inst.name
+        assert search_bound(search, out) == instance_bound(a)
+
+
+def test_a_weighted_pass_from_the_start_shortens_without_claiming_a_bound(quick_optima) -> None:
+    for inst, best in quick_optima.values():
+        long = planners.solve(inst, "ggd", timeout=10).moves
+        sh = Shortener(inst)
+        start = sh.start_bound()
+        short = sh.from_start(long, Limits(timeout=30), weight=2.0)
+        assert verify(inst, short) and best <= len(short) <= len(long)
+        assert sh.lower_bound == start
+
+
+@pytest.mark.parametrize("mode, weight", [("astar", 0.5), ("greedy", 2.0), ("bfs", 1.5)])
+def test_a_weight_is_for_a_star_and_at_least_one(mode: str, weight: float) -> None:
+    with pytest.raises(ValueError, match="weight"):
+        Search(compile_instance(CASES[0][0]), mode, weight=weight)
 
 
 def test_a_result_carries_its_lower_bound_in_its_record() -> None:

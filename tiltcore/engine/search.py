@@ -53,7 +53,9 @@ MODES = {"bfs": BFS, "astar": ASTAR, "greedy": GREEDY}
 CONTINUE, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 OPEN, CLOSED, TERMINAL = 0, 1, 2
 # scalar slots
-NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED = range(9)
+NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED, WEIGHT = range(10)
+#: A* weighs h by sc[WEIGHT] / WEIGHT_ONE in f (weighted A*; WEIGHT_ONE is plain A*).
+WEIGHT_ONE = 64
 #: Nodes put into the next table per pause between chunks while the table grows.
 MOVE_SLOTS = 1 << 18
 
@@ -109,15 +111,15 @@ SLACK = 8
 
 
 @njit(cache=True)
-def _key(mode, g, h, aux, node):
-    """Heap key: A* orders by f = g + h, then h; greedy by h, then aux.
+def _key(mode, g, h, aux, node, weight):
+    """Heap key: A* orders by f = g + h (h weighed by ``weight / WEIGHT_ONE``), then h; greedy by h, then aux.
 
     Among equals the newest node comes first. Fields are clamped to their bits.
     """
     tie = NODE_MASK - np.int64(node)
     h = min(np.int64(h), np.int64((1 << 15) - 1))
     if mode == ASTAR:
-        f = min(np.int64(g) + h, np.int64((1 << 19) - 1))
+        f = min(np.int64(g) + (h * weight) // WEIGHT_ONE, np.int64((1 << 19) - 1))
         hh = min(h, np.int64((1 << 16) - 1))
         return (f << np.int64(F_SHIFT)) | (hh << NODE_BITS) | tie
     a = min(np.int64(aux), np.int64((1 << 20) - 1))
@@ -309,7 +311,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     gs[existing] = g
                     parent[existing] = node
                     move[existing] = d
-                    sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing))
+                    sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hs[existing], 0, existing, sc[WEIGHT]))
                 continue
             for t in range(nt):
                 states[n, t] = kids[o + t]
@@ -375,7 +377,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 sc[NODES] = n + 1
                 return FOUND
             if mode != BFS:
-                sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n))
+                sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n, sc[WEIGHT]))
             n += 1
         sc[EXPANDED] += 1
 
@@ -513,16 +515,21 @@ class Search:
     instance has neither extra tiles nor a seed. ``goal`` replaces "X
     assembled" (goals.py); ``problem``, ``work`` and ``caches`` let searches
     that run one after another share their read-only arrays, scratch buffers
-    and lossy caches; ``cap`` is the initial node capacity.
+    and lossy caches; ``cap`` is the initial node capacity. ``weight`` above 1
+    (A* only) weighs h in f: weighted A* finds plans near the shortest far
+    sooner, but its plans and its end prove no bound.
     """
 
     def __init__(
         self, a: Arrays, mode: str, alt_stop: bool = True, prune: bool = True, start: np.ndarray | None = None,
         goal: Goal | None = None, problem: Problem | None = None, work: Work | None = None,
-        caches: Caches | None = None, cap: int = 1 << 12,
+        caches: Caches | None = None, cap: int = 1 << 12, weight: float = 1.0,
     ):
         self.a = a
         self.mode = MODES[mode]
+        if weight < 1 or (weight != 1 and self.mode != ASTAR):
+            raise ValueError(f"weight: {weight} is below 1 or not for A*")
+        self.weight = int(round(weight * WEIGHT_ONE))
         self.P = problem if problem is not None else make_problem(a, alt_stop and mode != "bfs", prune)
         self.G = goal if goal is not None else empty_goal(GD, a.dtype)
         self.W = work if work is not None else make_work(a)
@@ -535,7 +542,7 @@ class Search:
             np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.uint32), np.zeros(cap if heap else 8, np.int64),
             np.zeros(1, np.uint32),
         )
-        self.sc = np.zeros(9, dtype=np.int64)
+        self.sc = np.zeros(10, dtype=np.int64)
         self.reset(start)
 
     def reset(self, start: np.ndarray | None = None, goal: Goal | None = None) -> None:
@@ -545,6 +552,7 @@ class Search:
         self.D = self.D._replace(next_table=np.zeros(1, np.uint32))
         self.D.table[:] = 0
         self.sc[:] = 0
+        self.sc[WEIGHT] = self.weight
         self.sc[GOAL] = -1
         self.sc[BEST_H] = 2**40
         self.sc[BEST_NODE] = 0
@@ -638,7 +646,7 @@ class Search:
         self.sc[BEST_H] = h
         self.sc[BEST_NODE] = 0
         if self.mode != BFS:
-            self.sc[HEAPSIZE] = heap_push(D.heap, 0, _key(self.mode, 0, h, aux, 0))
+            self.sc[HEAPSIZE] = heap_push(D.heap, 0, _key(self.mode, 0, h, aux, 0, self.sc[WEIGHT]))
 
     def start(self) -> Outcome | None:
         """Evaluate and store the root; an Outcome if that already decides the search."""

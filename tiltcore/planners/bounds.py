@@ -11,6 +11,9 @@ Three sources, each never above the length of a shortest plan:
   at most the length of a shortest plan, and a search that ran out of nodes
   under a length cap proves there is no plan shorter than the cap.
 
+Weighted A* proves none of this (it keeps the first g it finds for a
+configuration): only the start's h_GD is kept from it.
+
 Only for searches whose goal is X assembled (not a step or a configuration).
 """
 
@@ -22,8 +25,8 @@ from ..engine.arrays import Arrays
 from ..engine.goals import GD, NO_FCAP, empty_goal, is_gd_goal
 from ..engine.heuristics import PRUNED
 from ..engine.search import (
-    ASTAR, BFS, F_SHIFT, HEAD, HEAPSIZE, NODES, Caches, Outcome, Problem, Search, Work, evaluate_root, make_problem,
-    make_work, new_caches,
+    ASTAR, BFS, F_SHIFT, HEAD, HEAPSIZE, NODES, WEIGHT_ONE, Caches, Outcome, Problem, Search, Work, evaluate_root,
+    make_problem, make_work, new_caches,
 )
 
 
@@ -52,6 +55,8 @@ def search_bound(search: Search, out: Outcome) -> int | None:
     search exhausted under a length cap gives the cap; an exhausted search
     without one proves no plan at all (None).
     """
+    if search.weight != WEIGHT_ONE:
+        return start_bound(search)  # weighted A* proves nothing of its own
     fcap = int(search.G.fcap)
     capped = search.mode == ASTAR and fcap < NO_FCAP and not is_gd_goal(search.G)  # GoalGD ignores fcap
     if out.status == "solved":

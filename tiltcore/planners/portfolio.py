@@ -34,7 +34,7 @@ NOMINAL = 60.0
 SHORTEN_FACTOR = 3.0
 SHORTEN_MIN = 0.5
 LONG_PLAN = 500
-REFINE_MIN = 1.5
+REFINE_MIN = 2.0
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:

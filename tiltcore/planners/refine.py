@@ -9,8 +9,11 @@ shortest:
 1. a short plan gets an exact search from the start, capped at its length
    (A* on the consistent h_GD): on small instances it finds a shortest plan
    or proves the one at hand shortest within a fraction of a second;
-2. the shortening passes are repeated while they find something;
-3. cheap planners of another kind plan again (greedy search, the other
+2. where it does not, weighted A* from the start (f = g + w * h, first a
+   large w, then a smaller one under the first one's length) finds a plan
+   near the shortest in a fraction of the time A* needs to prove one;
+3. the shortening passes are repeated while they find something;
+4. cheap planners of another kind plan again (greedy search, the other
    incremental variants, RRT), each plan is shortened in turn, and the
    shortest of all is kept.
 
@@ -37,6 +40,11 @@ from .shorten import Shortener
 EXACT_MAX = 300
 #: Seconds of the first exact search; an improving run doubles them each round.
 EXACT_FIRST = 0.5
+#: Weights on h of the weighted A* searches from the start that come before
+#: the exact one, and the seconds each may take: each finds a plan near the
+#: shortest long before A* would, and caps the next search lower.
+WEIGHTS = (3.0, 1.5)
+WEIGHTED_SECONDS = 0.5
 #: Planners (as the schedule names them) whose plans are shortened besides
 #: the first one (of at most EXACT_MAX steps), in this order, and the
 #: seconds each may plan. On p1, greedy search's plans shorten best most
@@ -105,6 +113,13 @@ class Refiner:
         if self.length <= EXACT_MAX and not self.done(limits):
             self.offer(self.sh.from_start(self.result.moves, limits.sub(seconds)))
 
+    def weighted(self, limits: Limits) -> None:
+        """The weighted A* searches from the start (WEIGHTS) if the plan is short enough."""
+        for w in WEIGHTS:
+            if self.length > EXACT_MAX or self.done(limits):
+                return
+            self.offer(self.sh.from_start(self.result.moves, limits.sub(WEIGHTED_SECONDS), weight=w))
+
     def alternatives(self, run: RunFn, skip: str, limits: Limits) -> None:
         """Plans of the ALTERNATIVES (but ``skip``), each shortened, the shortest kept."""
         for name in ALTERNATIVES:
@@ -128,10 +143,10 @@ def refine(
     instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: float, improve: bool = False,
     others: bool = True,
 ) -> None:
-    """Shorten a solved ``result`` in place (module docstring, steps 1-3) for at most ``budget`` seconds.
+    """Shorten a solved ``result`` in place (module docstring, steps 1-4) for at most ``budget`` seconds.
 
     ``run`` plans with another planner, ``used`` names the one that made the
-    plan; ``others`` False leaves out step 3. With ``improve``, the steps go
+    plan; ``others`` False leaves out step 4. With ``improve``, the steps go
     on until ``limits`` ends (``budget`` is then ignored) and every shorter
     plan is reported. Sets ``lower_bound`` and records ``length_before``,
     ``length_after``, ``shorten_seconds`` (and with ``improve``
@@ -144,6 +159,7 @@ def refine(
     sub = limits.sub(limits.remaining() if improve else budget)
     sub.max_nodes = None
     ref.exact(EXACT_FIRST, sub)
+    ref.weighted(sub)
     ref.offer(ref.polish(result.moves, sub))
     if others:
         ref.alternatives(run, used, sub)

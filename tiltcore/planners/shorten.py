@@ -15,6 +15,7 @@ end and only ever shorten it:
 4. (:meth:`Shortener.from_start`) the same A* search from the start,
    capped at the plan's length: h_GD is consistent, so what it finds is a shortest plan, and
    running out of nodes under the cap proves the plan itself shortest.
+   Weighted, it finds a plan near the shortest far sooner, and proves nothing.
    What it proves either way is kept as a lower bound (bounds.py).
 
 Every rewrite is replayed by the caller's verification; this module never
@@ -135,16 +136,19 @@ class Shortener:
             return out.moves
         return None
 
-    def from_start(self, moves: str, limits: Limits) -> str:
+    def from_start(self, moves: str, limits: Limits, weight: float = 1.0) -> str:
         """A shortest plan if A* on h_GD from the start finds one shorter than ``moves``, else ``moves``.
 
         Whatever the search proves raises :attr:`lower_bound`: the length it
         found, the cap when it ran out of nodes under it (``moves`` is
-        shortest), or its smallest open f when a limit stopped it.
+        shortest), or its smallest open f when a limit stopped it. With a
+        ``weight`` above 1 it is weighted A*: a shorter plan, not always the
+        shortest, found sooner, and no bound.
         """
         if self.lower_bound is not None and self.lower_bound >= len(moves):
             return moves
-        search = Search(self.a, "astar", problem=self.gd_problem, work=self.W, caches=self.C, cap=1 << 14)
+        search = Search(self.a, "astar", problem=self.gd_problem, work=self.W, caches=self.C, cap=1 << 14,
+                        weight=weight)
         goal = Gl.Goal(*Gl.empty_goal(Gl.GD, self.a.dtype))._replace(fcap=len(moves))
         search.reset(self.states("")[0][0], goal)
         sub = limits.sub(limits.remaining())
