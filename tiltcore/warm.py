@@ -23,14 +23,13 @@ def tiny_instances() -> tuple[Instance, Instance]:
     return free, seeded
 
 
-def warm(names: Iterable[str] | None = None, budget: float | None = None) -> float:
+def warm(names: Iterable[str] | None = None) -> float:
     """Run planners (every built-in one by default) on the tiny instances they take.
 
     Returns the seconds it took: compiling on a fresh install, loading the
     cached kernels afterwards. ``auto`` runs the others, so it warms every
     built-in planner; plugins' planners only when named, since nothing
     promises that one keeps its deadline.
-    ``budget`` stops warming further planners once that many seconds passed.
     """
     from . import planners
 
@@ -40,8 +39,6 @@ def warm(names: Iterable[str] | None = None, budget: float | None = None) -> flo
     free, seeded = tiny_instances()
     start = time.perf_counter()
     for name in names:
-        if budget is not None and time.perf_counter() - start > budget:
-            break
         spec = planners.get(name)
         for inst in (seeded,) if spec.needs_seed else (free, seeded):
             planners.solve(inst, name, timeout=60)

@@ -554,8 +554,11 @@ def launcher_main(argv: list[str]) -> None:
     if warm:  # before the plugins, which may be anything
         from ..warm import warm as warm_up
 
+        # every built-in planner, however long compiling takes: a kernel left
+        # cold compiles inside a run's deadline, and a run killed there never
+        # writes it to the cache, so every later run would compile it again
         try:
-            seconds = warm_up(budget=120)
+            seconds = warm_up()
         except Exception:  # a planner that cannot warm only starts slower
             pass
     for name in preload:
