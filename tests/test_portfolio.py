@@ -27,6 +27,13 @@ def test_the_portfolio_depends_on_the_instance() -> None:
         assert planners.REGISTRY[name].complete and share == 1.0
 
 
+def test_steps_that_may_add_any_cell_run_on_small_targets_without_a_seed(instances_dir) -> None:
+    small = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    large = formats.load(instances_dir / "p3" / "cave_25_80_0_3_notfixed_1.json")
+    assert "mmp:multi" in dict(schedule(small))
+    assert "mmp:multi" not in dict(schedule(large)) and "mmp:spares" in dict(schedule(large))
+
+
 @pytest.mark.parametrize("seed", [False, True])
 @pytest.mark.parametrize("extra", [False, True])
 def test_auto_solves_and_verifies(seed: bool, extra: bool) -> None:
@@ -53,7 +60,7 @@ def test_auto_proves_an_unsolvable_instance_infeasible() -> None:
 
 @pytest.mark.parametrize("timeout", [1.0, 3.0])
 def test_auto_returns_within_its_time_limit(instances_dir, timeout: float) -> None:
-    inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    inst = formats.load(instances_dir / "p2" / "maze_10_80_5_1_notfixed_1.json")
     # no planner of the portfolio solves this instance within 30 s, so auto must give up in time
     r = planners.solve(inst, "auto", timeout=timeout)
     assert r.seconds < timeout + 1.5

@@ -35,6 +35,8 @@ SHORTEN_FACTOR = 3.0
 SHORTEN_MIN = 0.5
 LONG_PLAN = 500
 REFINE_MIN = 2.0
+#: Targets of this many tiles or more count as large for the schedule without a seed.
+LARGE_TARGET = 20
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:
@@ -48,13 +50,16 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     if seeds > 1:
         return [("ggd", 1.0)]
     # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not. mmp solves some large boards where mmpt's
-    # pull towards the target area crowds the tiles, fastest with spare
-    # tiles allowed to bond aside (p2's cave_10_120_3_3, p3's
-    # cave_20_160_10_3; mmpt with them loses p3's cave_30_120_10_5). Steps
-    # that may add any next cell have solved p3 instances one cell per step
-    # did not (maze_20_120_0_5, cave_25_80_0_3) when time was short; ggd
-    # stays last as the complete search
+    # in 10 s that mmpt did not, and mmpt solves most within seconds. mmp
+    # solves some large boards where mmpt's pull towards the target area
+    # crowds the tiles: with spare tiles allowed to bond aside (p2's
+    # cave_10_120_3_3, p3's cave_20_160_10_3; mmpt with them loses p3's
+    # cave_30_120_10_5), and on targets under LARGE_TARGET tiles with
+    # steps that may add any next cell (p2's cave_13_120_5_5 in 8.5 s, no
+    # p3 instance in 60 s). mmpt with such steps has solved p3 instances
+    # when time was short; ggd stays last as the complete search
+    if len(instance.target) < LARGE_TARGET:
+        return [("mmpt", 0.2), ("mmp:multi", 0.7), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
