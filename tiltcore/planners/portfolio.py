@@ -59,7 +59,7 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # p3 instance in 60 s). mmpt with such steps has solved p3 instances
     # when time was short; ggd stays last as the complete search
     if len(instance.target) < LARGE_TARGET:
-        return [("mmpt", 0.2), ("mmp:multi", 0.7), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+        return [("mmpt", 0.2), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
