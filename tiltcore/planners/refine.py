@@ -40,9 +40,9 @@ from .shorten import Shortener
 EXACT_MAX = 300
 #: Seconds of the first exact search; an improving run doubles them each round.
 EXACT_FIRST = 0.5
-#: Weights on h of the weighted A* searches from the start that come before
-#: the exact one, and the seconds each may take: each finds a plan near the
-#: shortest long before A* would, and caps the next search lower.
+#: Weights on h of the weighted A* searches from the start that follow the
+#: first exact one, and the seconds each may take: each finds a plan near
+#: the shortest long before A* would, and caps the next search lower.
 WEIGHTS = (3.0, 1.5)
 WEIGHTED_SECONDS = 0.5
 #: Planners (as the schedule names them) whose plans are shortened besides
