@@ -55,9 +55,10 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # crowds the tiles: with spare tiles allowed to bond aside (p2's
     # cave_10_120_3_3, p3's cave_20_160_10_3; mmpt with them loses p3's
     # cave_30_120_10_5), and on targets under LARGE_TARGET tiles with
-    # steps that may add any next cell (p2's cave_13_120_5_5 in 8.5 s, no
-    # p3 instance in 60 s). mmpt with such steps has solved p3 instances
-    # when time was short; ggd stays last as the complete search
+    # steps that may add any next cell (p2's cave_13_120_5_5 in 8.5 s; none
+    # of the six p3 instances the others miss in 60 s). mmpt with such steps
+    # has solved p3 instances when time was short; ggd stays last as the
+    # complete search
     if len(instance.target) < LARGE_TARGET:
         return [("mmpt", 0.2), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
