@@ -19,8 +19,8 @@ from tiltcore import cli
 HERE = Path(__file__).resolve().parent
 SETS = {
     "p1": (10.0, ["bfs", "gd", "ggd", "mmp", "mmpt", "dfp", "rrt", "auto"]),
-    "p2": (20.0, ["ggd", "mmpt", "dfp", "auto"]),
-    "p3": (60.0, ["mmpt", "dfp", "rrt", "auto"]),
+    "p2": (20.0, ["bfs", "gd", "ggd", "mmp", "mmpt", "dfp", "rrt", "auto"]),
+    "p3": (60.0, ["bfs", "gd", "ggd", "mmp", "mmpt", "dfp", "rrt", "auto"]),
 }
 
 
