@@ -76,6 +76,40 @@ def test_dfp_lets_two_tiles_join_at_once_where_one_cannot(instances_dir) -> None
     assert r.status == "solved" and r.verified
 
 
+#: A seed (S) whose target (X) ends in a pocket open only sideways, to
+#: cells that also touch the pocket's link below S; every glue sticks. The
+#: pocket's tile must get in before its link and wait there (cut from the
+#: unseen sample's cave_5_120_5_1_fixed_2, whose plan needs the same).
+POCKET = [
+    "#############",
+    "##...###.....",
+    "##..###......",
+    "##..###..##..",
+    "##...##..###.",
+    "##......###..",
+    "##.......#...",
+    "##.......####",
+    "##..###..####",
+    "#....#...####",
+    "#....XSX.###.",
+    "#.....X..##..",
+    "#####.X.#####",
+]
+
+
+def test_dfp_lets_a_tile_wait_in_a_pocket_for_its_link() -> None:
+    blocked = [[ch == "#" for ch in row] for row in POCKET]
+    cells = {(x, y): ch for y, row in enumerate(POCKET) for x, ch in enumerate(row)}
+    glue = ("A",) * 4
+    seed = Tile(6, 10, glue, fixed=True)
+    tiles = (seed, *(Tile(x, y, glue) for x, y in [(5, 7), (8, 8), (2, 1), (2, 9)]))
+    target = tuple(sorted(c for c, ch in cells.items() if ch in "XS"))
+    inst = Instance(Board(len(POCKET[0]), len(POCKET), blocked), tiles, GlueRules.of([("A", "A")]), target)
+    r = planners.solve(inst, "dfp", timeout=30)
+    assert r.status == "solved" and r.verified
+    assert r.length >= 16  # the shortest plan (bfs)
+
+
 def test_a_cell_no_tile_can_reach_proves_infeasibility(instances_dir) -> None:
     # the last cell of the target is a dead end behind a cell next to the seed,
     # where every tile's glue sticks: no tile can ever get in

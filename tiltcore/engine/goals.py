@@ -455,6 +455,8 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             if not seeded and next_reach[anchor] < 0:
                 return PRUNED, 0, False
             return 0, 0, True
+        if G.pair and size == m + 1:
+            return pair_half_value(pos, labels, kind, pcells, lo, size, s, G, dfp, dfp2)
         if size != m:
             return PRUNED, 0, False
         if G.pair:
@@ -484,6 +486,35 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             return PRUNED, 0, False
         best = first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
                            alt_need, pw)
+    if best >= INF:
+        return PRUNED, 0, False
+    return key_h(best * G.scale), 0, False
+
+
+@njit(cache=True)
+def pair_half_value(pos, labels, kind, pcells, lo, size, s, G, dfp, dfp2):
+    """``(h, aux, terminal)`` of a pair step (seed) once one of its two tiles has joined, or PRUNED.
+
+    The other tile may come after: it can wait in a pocket of X that only
+    opens to the first one's cell, and slide in once that one is built. S is
+    then S and one of the pair's cells with its kind; h is the other's
+    distance.
+    """
+    half = -1
+    for k in range(size):
+        c = pcells[lo + k]
+        if dfp[c] == 0 and _kind_at(pos, kind, c) == kind[G.need_lo]:
+            half = 1
+        elif dfp2[c] == 0 and _kind_at(pos, kind, c) == kind[G.need2_lo]:
+            half = 2
+    if half < 0:
+        return PRUNED, 0, False
+    best = INF
+    lo_j, hi_j = (G.need2_lo, G.need2_hi) if half == 1 else (G.need_lo, G.need_hi)
+    dist = dfp2 if half == 1 else dfp
+    for j in range(lo_j, hi_j):
+        if labels[j] != s and dist[pos[j]] >= 0 and dist[pos[j]] < best:
+            best = np.int64(dist[pos[j]])
     if best >= INF:
         return PRUNED, 0, False
     return key_h(best * G.scale), 0, False
