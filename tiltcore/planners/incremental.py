@@ -264,13 +264,21 @@ class Builder:
         n = len(cells)
         dead: set[int] = set()  # masks of this tiling from which every way on failed
 
-        # one tiling may not take all the time: others may be easier
+        # one tiling may not take all the time: others may be easier. Its
+        # time runs from the last time it built more of X than before, so a
+        # tiling that keeps growing is not cut short in a short time limit.
+        # Counted in CPU seconds, so a busy machine does not cut a tiling
+        # short that would be built in the same work on an idle one.
         left = limits.remaining()
-        # counted in CPU seconds, so a busy machine does not cut a tiling
-        # short that would be built in the same work on an idle one
-        until = time.process_time() + (max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0)
+        grace = max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0
+        until = time.process_time() + grace
+        deepest = 0
 
         def extend(mask: int, placed: list[int], state: np.ndarray, moves: str) -> str | None:
+            nonlocal until, deepest
+            if len(placed) > deepest:
+                deepest = len(placed)
+                until = time.process_time() + grace
             if time.process_time() > until:
                 self.stats.capped += 1
                 return None
