@@ -9,12 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tiltcore import formats
 from tiltcore.geometry import (
     can_move,
     can_slide_into,
     distance_map,
     largest_open_region,
     movable_placements,
+    openness,
     placements,
     reachable_placements,
 )
@@ -214,3 +216,18 @@ def test_largest_open_region_is_an_open_connected_maximum(b: Board) -> None:
         left -= comp
         sizes.append(len(comp))
     assert len(cells) == max(sizes)
+
+
+def test_openness_tells_open_rooms_from_corridors() -> None:
+    room = board(["....", "....", "...."])
+    corridor = board(["#.#", "#.#", "#.#"])
+    assert openness(room) == pytest.approx(8 / 12)  # only its four corners have fewer than three open neighbours
+    assert openness(corridor) == 0.0
+    assert openness(board(["#"])) == 0.0
+
+
+def test_openness_separates_the_caves_and_mazes_of_the_instance_sets(instances_dir) -> None:
+    cave = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    maze = formats.load(instances_dir / "p2" / "maze_15_120_0_3_notfixed_1.json")
+    assert openness(cave.board) > 0.7 > openness(maze.board)
+

@@ -34,6 +34,14 @@ def test_steps_that_may_add_any_cell_run_on_small_targets_without_a_seed(instanc
     assert "mmp:multi" not in dict(schedule(large)) and "mmp:spares" in dict(schedule(large))
 
 
+def test_large_open_boards_without_a_seed_start_with_mmp(instances_dir) -> None:
+    cave = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    maze = formats.load(instances_dir / "p2" / "maze_15_120_0_3_notfixed_1.json")
+    small = formats.load(instances_dir / "p2" / "cave_15_80_5_1_notfixed_1.json")
+    assert schedule(cave)[0][0] == "mmp:multi"
+    assert schedule(maze)[0][0] == schedule(small)[0][0] == "mmpt"
+
+
 @pytest.mark.parametrize("seed", [False, True])
 @pytest.mark.parametrize("extra", [False, True])
 def test_auto_solves_and_verifies(seed: bool, extra: bool) -> None:

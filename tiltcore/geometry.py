@@ -191,3 +191,17 @@ def largest_open_region(blocked: np.ndarray) -> np.ndarray:
     if best < 0:
         return np.zeros((h, w), dtype=bool)
     return (np.array(lab, dtype=np.int64) == best).reshape(h, w)
+
+
+def openness(board: Board) -> float:
+    """Share of the open cells with at least three open neighbours.
+
+    Separates caves (wide open areas, about 0.8 on the instance sets) from
+    mazes (corridors one cell wide, 0.3-0.65).
+    """
+    open_ = np.pad(_open_mask(board), 1, constant_values=False)
+    inner = open_[1:-1, 1:-1]
+    around = (open_[:-2, 1:-1].astype(int) + open_[2:, 1:-1] + open_[1:-1, :-2] + open_[1:-1, 2:])
+    total = int(inner.sum())
+    return float(((around >= 3) & inner).sum() / total) if total else 0.0
+
