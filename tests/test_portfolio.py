@@ -9,7 +9,7 @@ from test_planners import line_instance
 
 from tiltcore import formats, planners
 from tiltcore.model import Board, GlueRules, Instance, Tile
-from tiltcore.planners.portfolio import schedule
+from tiltcore.planners.portfolio import all_sticky, schedule
 from tiltcore.result import Progress
 
 
@@ -37,9 +37,16 @@ def test_steps_that_may_add_any_cell_run_on_small_targets_without_a_seed(instanc
 def test_large_open_boards_without_a_seed_start_with_mmp(instances_dir) -> None:
     cave = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     maze = formats.load(instances_dir / "p2" / "maze_15_120_0_3_notfixed_1.json")
-    small = formats.load(instances_dir / "p2" / "cave_15_80_5_1_notfixed_1.json")
     assert schedule(cave)[0][0] == "mmp:multi"
-    assert schedule(maze)[0][0] == schedule(small)[0][0] == "mmpt"
+    assert schedule(maze)[0][0] == "mmpt"
+
+
+def test_sticky_tiles_with_spares_start_with_mmpt_letting_them_bond_aside(instances_dir) -> None:
+    sticky = formats.load(instances_dir / "p2" / "cave_15_80_5_1_notfixed_1.json")  # one glue, five spare tiles
+    mixed = formats.load(instances_dir / "p2" / "maze_15_80_3_5_notfixed_1.json")
+    assert all_sticky(sticky) and not all_sticky(mixed)
+    assert schedule(sticky)[0][0] == "mmpt:spares"
+    assert schedule(mixed)[0][0] == "mmpt"
 
 
 @pytest.mark.parametrize("seed", [False, True])

@@ -269,8 +269,11 @@ class Builder:
         # tiling that keeps growing is not cut short in a short time limit.
         # Counted in CPU seconds, so a busy machine does not cut a tiling
         # short that would be built in the same work on an idle one.
+        # With one kind of free tile there is no other tiling to turn to.
         left = limits.remaining()
         grace = max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0
+        if len(set(a.kind[a.fixed == 0].tolist())) == 1:
+            grace = float("inf")
         until = time.process_time() + grace
         deepest = 0
 

@@ -44,6 +44,15 @@ LARGE_BOARD = 100
 OPEN_BOARD = 0.7
 
 
+def all_sticky(instance: Instance) -> bool:
+    """True if every tile bonds with every other on any side: tiles that meet on the way stay together."""
+    kinds = {t.glues for t in instance.tiles}
+    if len(kinds) != 1:
+        return False
+    glues = next(iter(kinds))
+    return all(instance.glue_rules.sticks(a, b) for a in glues for b in glues)
+
+
 def schedule(instance: Instance) -> list[tuple[str, float]]:
     """``(planner, share of the time left)`` in the order they run; the last one gets the rest."""
     seeds = sum(t.fixed for t in instance.tiles)
@@ -67,11 +76,16 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # unseen sample's maze_15_80_3_5 needs 4.5 s of it at 20 s. On large
     # open boards mmp with such steps goes first: on the 120-cell caves of
     # p2 and the unseen sample mmpt solved none of four, mmp 3 (the unseen
-    # cave_13_120_5_5 in 13 s)
+    # cave_13_120_5_5 in 13 s). Where every tile sticks to every tile and
+    # some are spare, tiles that meet bond aside: mmpt with spares did
+    # better than mmpt on four of p2's and the unseen sample's five such
+    # instances (the unseen maze_10_80_5_1 in 7.4 s, mmpt none in 20 s)
     if len(instance.target) < LARGE_TARGET:
         board = instance.board
         if min(board.width, board.height) >= LARGE_BOARD and openness(board) >= OPEN_BOARD:
             return [("mmp:multi", 0.75), ("mmpt", 0.5), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+        if all_sticky(instance) and instance.extra_tiles > 0:
+            return [("mmpt:spares", 0.5), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
         return [("mmpt", 0.3), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
