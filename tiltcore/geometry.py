@@ -204,4 +204,3 @@ def openness(board: Board) -> float:
     around = (open_[:-2, 1:-1].astype(int) + open_[2:, 1:-1] + open_[1:-1, :-2] + open_[1:-1, 2:])
     total = int(inner.sum())
     return float(((around >= 3) & inner).sum() / total) if total else 0.0
-

@@ -94,6 +94,8 @@ class Builder:
         self.W = make_work(a)
         self.C = new_caches(a, 8)
         self.seed = a.has_seed
+        #: One kind of free tile: the target has a single tiling.
+        self.one_tiling = len(set(a.kind[a.fixed == 0].tolist())) == 1
         gs = a.group_start
         self.groups = {int(a.kind[gs[g]]): (int(gs[g]), int(gs[g + 1])) for g in range(len(gs) - 1)}
         xs = np.sort(a.target_cells)
@@ -272,7 +274,7 @@ class Builder:
         # With one kind of free tile there is no other tiling to turn to.
         left = limits.remaining()
         grace = max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0
-        if len(set(a.kind[a.fixed == 0].tolist())) == 1:
+        if self.one_tiling:
             grace = float("inf")
         until = time.process_time() + grace
         deepest = 0

@@ -82,11 +82,12 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # instances (the unseen maze_10_80_5_1 in 7.4 s, mmpt none in 20 s)
     if len(instance.target) < LARGE_TARGET:
         board = instance.board
+        first = [("mmpt", 0.3), ("mmp:multi", 0.85)]
         if min(board.width, board.height) >= LARGE_BOARD and openness(board) >= OPEN_BOARD:
-            return [("mmp:multi", 0.75), ("mmpt", 0.5), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
-        if all_sticky(instance) and instance.extra_tiles > 0:
-            return [("mmpt:spares", 0.5), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
-        return [("mmpt", 0.3), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+            first = [("mmp:multi", 0.75), ("mmpt", 0.5)]
+        elif all_sticky(instance) and instance.extra_tiles > 0:
+            first = [("mmpt:spares", 0.5), ("mmp:multi", 0.85)]
+        return first + [("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
