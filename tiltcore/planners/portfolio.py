@@ -78,8 +78,9 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # p2 and the unseen sample mmpt solved none of four, mmp 3 (the unseen
     # cave_13_120_5_5 in 13 s). Where every tile sticks to every tile and
     # some are spare, tiles that meet bond aside: mmpt with spares did
-    # better than mmpt on four of p2's and the unseen sample's five such
-    # instances (the unseen maze_10_80_5_1 in 7.4 s, mmpt none in 20 s)
+    # better than mmpt on four of the six such instances of p2 and the
+    # unseen sample, worse on one (the unseen maze_10_80_5_1 in 7.4 s,
+    # mmpt not in 20 s)
     if len(instance.target) < LARGE_TARGET:
         board = instance.board
         first = [("mmpt", 0.3), ("mmp:multi", 0.85)]
