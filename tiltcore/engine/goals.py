@@ -51,6 +51,24 @@ Goal = namedtuple(
 GoalGD = namedtuple("GoalGD", Goal._fields)
 
 
+#: The scalars of a step goal the search loop reads per node. Handing the
+#: goal itself to a kernel would count a reference to each of its arrays at
+#: every call; a tuple of plain numbers costs nothing to pass.
+StepParams = namedtuple(
+    "StepParams",
+    "m hmode pair n_alt need_lo need_hi first_lo first_hi dest_off need2_lo need2_hi scale spare thresh weight",
+)
+
+
+@njit(cache=True, inline="always")
+def step_params(G):
+    """The :data:`StepParams` of goal ``G`` (taken once per search chunk)."""
+    return StepParams(
+        G.m, G.hmode, G.pair, G.n_alt, G.need_lo, G.need_hi, G.first_lo, G.first_hi, G.dest_off, G.need2_lo,
+        G.need2_hi, G.scale, G.spare, G.thresh, G.weight,
+    )
+
+
 def is_gd_goal(goal) -> bool:
     """True for a :data:`GoalGD`; a compile-time constant inside kernels."""
     return isinstance(goal, GoalGD)
@@ -307,9 +325,9 @@ def evaluate_step(pos, labels, count, P, G, W):
     :func:`step_value` with the arrays it took out of them once per chunk.
     """
     return step_value(
-        pos, labels, count, G, P.kind, P.has_seed, P.blocked, P.offs, W.psize, W.pstart, W.pcells, W.queue,
-        G.next_rel, G.next_kinds, G.sub_reach, G.next_reach, G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys,
-        G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need,
+        pos, labels, count, step_params(G), P.kind, P.has_seed, P.blocked, P.offs, W.psize, W.pstart, W.pcells,
+        W.queue, G.next_rel, G.next_kinds, G.sub_reach, G.next_reach, G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys,
+        G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need, G.left, G.sub_rel, G.sub_kinds,
     )
 
 
@@ -365,7 +383,7 @@ def singles_h(pos, labels, psize, s, skip, x, lo, hi, hmode, blocked, offs, queu
 
 
 @njit(cache=True, inline="always")
-def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
+def alt_value(pos, labels, psize, s, anchor, sp, hmode, blocked, offs, queue, dfp, d_area, thresh, weight, dmaps,
               dkeys, pw, alt_dest, alt_need, best):
     """The smallest step heuristic over every alternative destination (see :func:`step_value`).
 
@@ -373,7 +391,7 @@ def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp
     the first step, where each tile of the first kind is a possible S.
     Destinations whose row-free bound cannot beat ``best`` are skipped.
     """
-    for k in range(G.n_alt):
+    for k in range(sp.n_alt):
         lo = alt_need[k, 0]
         hi = alt_need[k, 1]
         if s >= 0:
@@ -389,7 +407,7 @@ def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp
             best = singles_h(pos, labels, psize, s, -1, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area, thresh,
                              weight, dmaps, dkeys, pw, best)
         else:
-            for f in range(G.first_lo, G.first_hi):
+            for f in range(sp.first_lo, sp.first_hi):
                 x = pos[f] + alt_dest[k]
                 if psize[labels[f]] != 1 or _partner_bound(pos, labels, psize, f, x, lo, hi, hmode, dfp, d_area,
                                                            thresh, weight, pw) >= best:
@@ -400,32 +418,33 @@ def alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp
 
 
 @njit(cache=True, inline="always")
-def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
+def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
                next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
-               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need):
+               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds):
     """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
 
-    The subassembly S (``G.m`` tiles; with a seed, the seed's polyomino) must
+    The subassembly S (``sp.m`` tiles; with a seed, the seed's polyomino) must
     stay the only polyomino of more than one tile and may grow only into the
     next prefix of the building order, which ends the step (terminal). h is
     the smallest step heuristic over the tiles of the needed kind outside S.
     Without a seed, S and the grown polyomino must still be able to slide
-    into their place in X; with ``G.spare`` other polyominoes may stand
-    aside (:func:`spare_value`). Only scalars are read from the goal ``G``;
-    its arrays come as arguments, so no reference counts change per node.
+    into their place in X; with ``sp.spare`` other polyominoes may stand
+    aside (:func:`spare_value`). ``sp`` holds the goal's scalars
+    (:data:`StepParams`) and its arrays come as arguments, so no reference
+    counts change per node.
 
-    With ``G.n_alt`` > 0 (no seed), S may grow at any of several cells
+    With ``sp.n_alt`` > 0 (no seed), S may grow at any of several cells
     (``alt_*``: the offset of each from S's anchor, the grown shape, its
     kinds, its reach map and the needed kind's tiles), whichever a tile
     reaches first; h is the smallest over all of them.
     """
     group_cells(pos, labels, count, psize, pstart, pcells)
-    if not seeded and G.spare:
-        return spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcells, queue,
+    if not seeded and sp.spare:
+        return spare_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue,
                            next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dmaps, dkeys,
-                           alt_dest, alt_rel, alt_kinds, alt_reach, alt_need)
-    m = G.m
-    hmode = G.hmode
+                           alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds)
+    m = sp.m
+    hmode = sp.hmode
     s = -1
     if seeded:
         s = labels[0]  # the seed sorts first among the tiles
@@ -444,9 +463,9 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
         size = psize[s]
         lo = pstart[s]
         anchor = pcells[lo]
-        grown = m + 2 if G.pair else m + 1
-        if size == grown and hmode != SLIDE and G.n_alt > 0:
-            if matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, G.n_alt, seeded) < 0:
+        grown = m + 2 if sp.pair else m + 1
+        if size == grown and hmode != SLIDE and sp.n_alt > 0:
+            if matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, sp.n_alt, seeded) < 0:
                 return PRUNED, 0, False
             return 0, 0, True
         if size == grown and hmode != SLIDE:
@@ -455,23 +474,23 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             if not seeded and next_reach[anchor] < 0:
                 return PRUNED, 0, False
             return 0, 0, True
-        if G.pair and size == m + 1:
-            return pair_half_value(pos, labels, kind, pcells, lo, size, s, G, dfp, dfp2)
+        if sp.pair and size == m + 1:
+            return pair_half_value(pos, labels, kind, pcells, lo, size, s, sp, dfp, dfp2)
         if size != m:
             return PRUNED, 0, False
-        if G.pair:
+        if sp.pair:
             # two tiles join at once (seeded DFP only): both must arrive
-            for i in range(G.need_lo, G.need_hi):
+            for i in range(sp.need_lo, sp.need_hi):
                 if labels[i] == s or dfp[pos[i]] < 0:
                     continue
-                for j in range(G.need2_lo, G.need2_hi):
+                for j in range(sp.need2_lo, sp.need2_hi):
                     if j != i and labels[j] != s and dfp2[pos[j]] >= 0:
                         v = max(np.int64(dfp[pos[i]]), np.int64(dfp2[pos[j]]))
                         if v < best:
                             best = v
             if best >= INF:
                 return PRUNED, 0, False
-            return key_h(best * G.scale), 0, False
+            return key_h(best * sp.scale), 0, False
         if hmode == SLIDE:
             left = next_reach[anchor]
             if left < 0:
@@ -479,20 +498,20 @@ def step_value(pos, labels, count, G, kind, seeded, blocked, offs, psize, pstart
             return left, 0, left == 0
         if not seeded and m > 1 and sub_reach[anchor] < 0:
             return PRUNED, 0, False
-        best = grow_value(pos, labels, psize, s, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+        best = grow_value(pos, labels, psize, s, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
                           alt_dest, alt_need, pw)
     else:
         if m > 1:
             return PRUNED, 0, False
-        best = first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+        best = first_value(pos, labels, psize, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
                            alt_need, pw)
     if best >= INF:
         return PRUNED, 0, False
-    return key_h(best * G.scale), 0, False
+    return key_h(best * sp.scale), 0, False
 
 
 @njit(cache=True)
-def pair_half_value(pos, labels, kind, pcells, lo, size, s, G, dfp, dfp2):
+def pair_half_value(pos, labels, kind, pcells, lo, size, s, sp, dfp, dfp2):
     """``(h, aux, terminal)`` of a pair step (seed) once one of its two tiles has joined, or PRUNED.
 
     The other tile may come after: it can wait in a pocket of X that only
@@ -503,39 +522,39 @@ def pair_half_value(pos, labels, kind, pcells, lo, size, s, G, dfp, dfp2):
     half = -1
     for k in range(size):
         c = pcells[lo + k]
-        if dfp[c] == 0 and _kind_at(pos, kind, c) == kind[G.need_lo]:
+        if dfp[c] == 0 and _kind_at(pos, kind, c) == kind[sp.need_lo]:
             half = 1
-        elif dfp2[c] == 0 and _kind_at(pos, kind, c) == kind[G.need2_lo]:
+        elif dfp2[c] == 0 and _kind_at(pos, kind, c) == kind[sp.need2_lo]:
             half = 2
     if half < 0:
         return PRUNED, 0, False
     best = INF
-    lo_j, hi_j = (G.need2_lo, G.need2_hi) if half == 1 else (G.need_lo, G.need_hi)
+    lo_j, hi_j = (sp.need2_lo, sp.need2_hi) if half == 1 else (sp.need_lo, sp.need_hi)
     dist = dfp2 if half == 1 else dfp
     for j in range(lo_j, hi_j):
         if labels[j] != s and dist[pos[j]] >= 0 and dist[pos[j]] < best:
             best = np.int64(dist[pos[j]])
     if best >= INF:
         return PRUNED, 0, False
-    return key_h(best * G.scale), 0, False
+    return key_h(best * sp.scale), 0, False
 
 
 @njit(cache=True)
-def spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcells, queue,
+def spare_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue,
                 next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dmaps, dkeys,
-                alt_dest, alt_rel, alt_kinds, alt_reach, alt_need):
+                alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds):
     """:func:`step_value` without a seed where tiles X does not need may bond aside.
 
     Any polyomino that is the next prefix (and can still slide into X) ends
-    the step. Otherwise S is any polyomino of ``G.m`` tiles shaped like the
-    current prefix (``G.sub_rel``, ``G.sub_kinds``) that can still slide into
+    the step. Otherwise S is any polyomino of ``sp.m`` tiles shaped like the
+    current prefix (``sub_rel``, ``sub_kinds``) that can still slide into
     X, h the smallest over them; every other polyomino is spare, allowed
     while single tiles of each kind are left for the cells still to build
-    (``G.left``). With spare tiles a second polyomino no longer dooms a
+    (``left``). With spare tiles a second polyomino no longer dooms a
     step: it costs tiles the order can do without.
     """
-    m = G.m
-    hmode = G.hmode
+    m = sp.m
+    hmode = sp.hmode
     grown = m + 1
     bonded = 0
     for p in range(count):
@@ -545,21 +564,19 @@ def spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcell
         if hmode != SLIDE and psize[p] == grown:
             lo = pstart[p]
             anchor = pcells[lo]
-            if G.n_alt > 0:
-                if matching_alternative(pos, kind, pcells, lo, grown, alt_rel, alt_kinds, alt_reach, G.n_alt, False) >= 0:
+            if sp.n_alt > 0:
+                if matching_alternative(pos, kind, pcells, lo, grown, alt_rel, alt_kinds, alt_reach, sp.n_alt, False) >= 0:
                     return 0, 0, True
             elif next_reach[anchor] >= 0 and is_prefix_shape(pos, kind, pcells, lo, grown, next_rel, next_kinds):
                 return 0, 0, True
-    if bonded > (1 if m > 1 else 0) and not enough_singles(labels, psize, kind, G.left):
+    if bonded > (1 if m > 1 else 0) and not enough_singles(labels, psize, kind, left):
         return PRUNED, 0, False
     pw = offs[2]
     best = INF
     if m == 1:
-        best = first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+        best = first_value(pos, labels, psize, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
                            alt_need, pw)
     else:
-        sub_rel = G.sub_rel
-        sub_kinds = G.sub_kinds
         for p in range(count):
             if psize[p] != m:
                 continue
@@ -572,7 +589,7 @@ def spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcell
             elif sub_reach[anchor] < 0:
                 continue
             else:
-                v = grow_value(pos, labels, psize, p, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+                v = grow_value(pos, labels, psize, p, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
                                alt_dest, alt_need, pw)
             if 0 <= v < best:
                 best = v
@@ -580,26 +597,26 @@ def spare_value(pos, labels, count, G, kind, blocked, offs, psize, pstart, pcell
         return PRUNED, 0, False
     if hmode == SLIDE:
         return best, 0, best == 0
-    return key_h(best * G.scale), 0, False
+    return key_h(best * sp.scale), 0, False
 
 
 @njit(cache=True, inline="always")
-def grow_value(pos, labels, psize, s, anchor, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+def grow_value(pos, labels, psize, s, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
                alt_need, pw):
     """The smallest step heuristic for growing polyomino ``s`` (first cell ``anchor``) by a single tile."""
-    hmode = G.hmode
-    thresh = G.thresh
-    weight = G.weight
+    hmode = sp.hmode
+    thresh = sp.thresh
+    weight = sp.weight
     best = INF
-    if G.n_alt > 0:
-        return alt_value(pos, labels, psize, s, anchor, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+    if sp.n_alt > 0:
+        return alt_value(pos, labels, psize, s, anchor, sp, hmode, blocked, offs, queue, dfp, d_area, thresh,
                          weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
-    return singles_h(pos, labels, psize, s, -1, anchor + G.dest_off, G.need_lo, G.need_hi, hmode, blocked, offs,
+    return singles_h(pos, labels, psize, s, -1, anchor + sp.dest_off, sp.need_lo, sp.need_hi, hmode, blocked, offs,
                      queue, dfp, d_area, thresh, weight, dmaps, dkeys, pw, best)
 
 
 @njit(cache=True, inline="always")
-def first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest, alt_need, pw):
+def first_value(pos, labels, psize, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest, alt_need, pw):
     """The smallest step heuristic of the first step, where any two single tiles of the two kinds may pair up.
 
     A distance row per first tile is a board-wide search on a cache miss,
@@ -607,18 +624,18 @@ def first_value(pos, labels, psize, G, blocked, offs, queue, d_area, dfp, dmaps,
     best partner's value beats the best so far (the result is the same
     minimum), the most promising one first.
     """
-    hmode = G.hmode
-    thresh = G.thresh
-    weight = G.weight
+    hmode = sp.hmode
+    thresh = sp.thresh
+    weight = sp.weight
     best = INF
-    if G.n_alt > 0:
-        return alt_value(pos, labels, psize, -1, 0, G, hmode, blocked, offs, queue, dfp, d_area, thresh,
+    if sp.n_alt > 0:
+        return alt_value(pos, labels, psize, -1, 0, sp, hmode, blocked, offs, queue, dfp, d_area, thresh,
                          weight, dmaps, dkeys, pw, alt_dest, alt_need, best)
-    first_lo = G.first_lo
-    first_hi = G.first_hi
-    need_lo = G.need_lo
-    need_hi = G.need_hi
-    dest_off = G.dest_off
+    first_lo = sp.first_lo
+    first_hi = sp.first_hi
+    need_lo = sp.need_lo
+    need_hi = sp.need_hi
+    dest_off = sp.dest_off
     lead = -1
     lead_lb = INF
     for i in range(first_lo, first_hi):

@@ -31,9 +31,10 @@ from numba import njit
 
 from ..building import tilings
 from .arrays import Arrays
+from .borrow import borrowed
 from .goals import (
     CONFIG, GD, STEP, Goal, config_value, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal,
-    step_value,
+    step_params, step_value,
 )
 from .grid import bfs_distance, shape_key, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
@@ -145,8 +146,10 @@ def _evaluate(child, labels, count, P, G, W, C):
 @njit(cache=True)
 def search_chunk(mode, P, G, W, D, sc, C, budget):
     """Expand up to ``budget`` nodes; returns CONTINUE, FOUND, EXHAUSTED or GROW."""
-    # Arrays are taken out of the tuples once: a tuple field read inside the
-    # loop and handed to a call costs a reference count round trip each time.
+    # The caller holds every array until the chunk returns, so the loop
+    # borrows them (borrow.py): handing them on to kernels counts nothing.
+    P, G, W, D, C, sc = borrowed(P), borrowed(G), borrowed(W), borrowed(D), borrowed(C), borrowed(sc)
+    # Arrays are taken out of the tuples once, for short names in the loop.
     blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
@@ -173,6 +176,8 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     d_area, dfp, dfp2, dmaps, dkeys = G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys
     cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label = G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label
     alt_dest, alt_rel, alt_kinds, alt_reach, alt_need = G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need
+    left, sub_rel, sub_kinds = G.left, G.sub_rel, G.sub_kinds
+    sp = step_params(G)  # the goal's scalars: G itself is not handed on inside the loop
     goal_mode = G.mode
     n_target = target_cells.shape[0]
     # goals other than "X assembled" end only at terminal configurations
@@ -348,9 +353,9 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     )
             if not goal and step_goal:
                 hv, aux, term = step_value(
-                    child, labels2, ccount, G, kind, has_seed, blocked, offs, psize, pstart, pcells, queue,
+                    child, labels2, ccount, sp, kind, has_seed, blocked, offs, psize, pstart, pcells, queue,
                     next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
-                    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need,
+                    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds,
                 )
             elif not goal and cfg_goal and hv != PRUNED and not term:
                 hv, aux, term = config_value(
