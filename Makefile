@@ -23,7 +23,10 @@ $(TEST): $(BASE)
 run: $(BASE)
 	$(VENV)/bin/tilt serve
 
+# kernels are compiled before the tests (a few seconds when they are): after
+# a pull that changed the engine, the live-service tests would wait for it
 test: $(TEST)
+	$(PY) -m tiltcore.warm
 	$(PY) -m pytest -q
 
 bench: $(BASE)
