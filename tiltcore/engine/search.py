@@ -679,8 +679,13 @@ class Search:
             return first
         budget = 256
         while True:
+            chunk = budget
+            if limits.max_nodes is not None:
+                # An expansion stores at most four nodes, so no chunk passes the
+                # node budget: the search ends at the same node however fast it runs.
+                chunk = min(budget, max(1, (limits.max_nodes - int(self.sc[NODES])) // 4))
             t0 = time.perf_counter()
-            code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, budget)
+            code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, chunk)
             dt = time.perf_counter() - t0
             if code == FOUND:
                 return self._outcome("solved", limits)
