@@ -52,8 +52,9 @@ GoalGD = namedtuple("GoalGD", Goal._fields)
 
 
 #: The scalars of a step goal the search loop reads per node. Handing the
-#: goal itself to a kernel would count a reference to each of its arrays at
-#: every call; a tuple of plain numbers costs nothing to pass.
+#: goal itself to a kernel copies its forty fields at every call (and counts
+#: a reference to each of its arrays unless they are borrowed, borrow.py);
+#: a tuple of plain numbers is cheap to pass.
 StepParams = namedtuple(
     "StepParams",
     "m hmode pair n_alt need_lo need_hi first_lo first_hi dest_off need2_lo need2_hi scale spare thresh weight",
