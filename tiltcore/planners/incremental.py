@@ -46,10 +46,10 @@ TILING_SHARE = 0.4
 #: Nodes one step search may store before the next cell or order is tried
 #: (all of them again with four times as many if nothing else is left), and
 #: the weight on h in its f = g + weight * h. Small steps that give up early
-#: beat long ones: measured on p2-like instances without a seed. (Steps of
-#: 50,000 nodes used to run past it by up to a chunk of the search, about
-#: 10,000 nodes; now kept to the node, 70,000 is what they had.)
-STEP_NODES = 70_000
+#: beat long ones: measured on p2-like instances without a seed. Which
+#: order a tiling ends up on turns on which steps give up, so a budget of
+#: 70,000 answers other instances than 50,000 (bench/results/p3_large.md).
+STEP_NODES = 50_000
 STEP_WEIGHT = 2
 
 
