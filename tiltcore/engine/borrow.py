@@ -19,6 +19,7 @@ from numba.extending import intrinsic
 
 
 def _without_owner(context, builder, aryty, value):
+    """The array struct ``value`` with a null owner (meminfo): counting it is a no-op."""
     ary = context.make_array(aryty)(context, builder, value=value)
     ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
     return ary._getvalue()
