@@ -1,0 +1,99 @@
+"""Step-search benchmark: nodes per CPU second of incremental construction.
+
+The planners that answer large targets (``mmp``, ``mmpt`` and their
+options) spend their time in step searches, whose nodes cost more than
+bfs's: every child is evaluated under the step's goal. This runs each
+planner alone on a few instances without a seed for a fixed time and
+records the step searches' stored nodes per CPU second in
+bench/results/steps.json and steps.md. Node budgets end steps at the same
+node at any speed, so the steps and nodes of a run are the same on every
+machine until the time limit cuts it; only the rate depends on the machine.
+
+    .venv/bin/python bench/steps.py [--seconds 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+from tiltcore import formats
+from tiltcore.planners.base import Limits
+from tiltcore.planners.incremental import Builder
+
+HERE = Path(__file__).resolve().parent
+#: (instance under bench/instances, heuristic, options): large boards without a seed.
+CASES = [
+    ("p2/cave_13_120_5_5_notfixed_1.json", "mmp", {"step_multi": True}),
+    ("p2/maze_15_80_3_5_notfixed_1.json", "mmpt", {}),
+    ("p3/maze_20_120_5_3_notfixed_1.json", "mmpt", {}),
+    ("p3/cave_25_80_10_1_notfixed_1.json", "mmp", {"spares": True}),
+]
+
+
+def builder(inst, heuristic: str, options: dict) -> Builder:
+    b = Builder(inst, heuristic)
+    b.multi = bool(options.get("step_multi"))
+    b.spares = bool(options.get("spares"))
+    return b
+
+
+def measure(path: Path, heuristic: str, options: dict, seconds: float) -> dict:
+    """Steps, stored nodes and nodes per CPU second of one planner run."""
+    inst = formats.load(path)
+    builder(inst, heuristic, options).solve(Limits(timeout=0.5))  # load the kernels first
+    b = builder(inst, heuristic, options)
+    t0 = time.process_time()
+    result = b.solve(Limits(timeout=seconds))
+    cpu = time.process_time() - t0
+    return {
+        "instance": path.name, "planner": heuristic, "options": options, "status": result.status,
+        "steps": b.stats.steps, "nodes": b.stats.nodes, "cpu_seconds": round(cpu, 2),
+        "nodes_per_s": round(b.stats.nodes / cpu) if cpu > 0 else None, "load_avg": round(os.getloadavg()[0], 2),
+    }
+
+
+def markdown(r: dict) -> str:
+    lines = [
+        "# Step searches (incremental construction)",
+        "",
+        f"Each planner alone for {r['seconds']} s, one process, Python {r['machine']['python']}, "
+        f"{r['machine']['cpus']} cores; rates are stored nodes per CPU second of the process.",
+        "",
+        "| instance | planner | status | steps | nodes | CPU s | nodes/s | load |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for x in r["runs"]:
+        name = x["planner"] + "".join(f":{k}" for k in sorted(x["options"]))
+        lines.append(f"| {x['instance']} | {name} | {x['status']} | {x['steps']} | {x['nodes']:,} | "
+                     f"{x['cpu_seconds']} | {x['nodes_per_s']:,} | {x['load_avg']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--out", default=str(HERE / "results" / "steps"))
+    args = ap.parse_args()
+    runs = []
+    for name, heuristic, options in CASES:
+        runs.append(measure(HERE / "instances" / name, heuristic, options, args.seconds))
+        x = runs[-1]
+        print(f"{x['instance']:34} {heuristic:5} {x['status']:8} {x['steps']:5} steps {x['nodes']:>9} nodes "
+              f"{x['nodes_per_s']:>9} /s", flush=True)
+    result = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}, "seconds": args.seconds,
+              "runs": runs}
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
+    out.with_suffix(".md").write_text(markdown(result))
+    print(markdown(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
