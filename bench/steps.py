@@ -21,12 +21,10 @@ import platform
 import time
 from pathlib import Path
 
-from tiltcore import formats
-from tiltcore.planners.base import Limits
-from tiltcore.planners.incremental import Builder
+from tiltcore import formats, planners
 
 HERE = Path(__file__).resolve().parent
-#: (instance under bench/instances, heuristic, options): large boards without a seed.
+#: (instance under bench/instances, planner, options): large boards without a seed.
 CASES = [
     ("p2/cave_13_120_5_5_notfixed_1.json", "mmp", {"step_multi": True}),
     ("p2/maze_15_80_3_5_notfixed_1.json", "mmpt", {}),
@@ -35,25 +33,18 @@ CASES = [
 ]
 
 
-def builder(inst, heuristic: str, options: dict) -> Builder:
-    b = Builder(inst, heuristic)
-    b.multi = bool(options.get("step_multi"))
-    b.spares = bool(options.get("spares"))
-    return b
-
-
-def measure(path: Path, heuristic: str, options: dict, seconds: float) -> dict:
-    """Steps, stored nodes and nodes per CPU second of one planner run."""
+def measure(path: Path, planner: str, options: dict, seconds: float) -> dict:
+    """Steps, stored nodes and nodes per CPU second of one planner run (no shortening)."""
     inst = formats.load(path)
-    builder(inst, heuristic, options).solve(Limits(timeout=0.5))  # load the kernels first
-    b = builder(inst, heuristic, options)
+    opts = {**options, "shorten": False}
+    planners.solve(inst, planner, timeout=0.5, options=opts)  # load the kernels first
     t0 = time.process_time()
-    result = b.solve(Limits(timeout=seconds))
+    result = planners.solve(inst, planner, timeout=seconds, options=opts)
     cpu = time.process_time() - t0
     return {
-        "instance": path.name, "planner": heuristic, "options": options, "status": result.status,
-        "steps": b.stats.steps, "nodes": b.stats.nodes, "cpu_seconds": round(cpu, 2),
-        "nodes_per_s": round(b.stats.nodes / cpu) if cpu > 0 else None, "load_avg": round(os.getloadavg()[0], 2),
+        "instance": path.name, "planner": planner, "options": options, "status": str(result.status),
+        "steps": result.extra.get("steps", 0), "nodes": result.nodes, "cpu_seconds": round(cpu, 2),
+        "nodes_per_s": round(result.nodes / cpu) if cpu > 0 else None, "load_avg": round(os.getloadavg()[0], 2),
     }
 
 
@@ -80,10 +71,10 @@ def main() -> int:
     ap.add_argument("--out", default=str(HERE / "results" / "steps"))
     args = ap.parse_args()
     runs = []
-    for name, heuristic, options in CASES:
-        runs.append(measure(HERE / "instances" / name, heuristic, options, args.seconds))
+    for name, planner, options in CASES:
+        runs.append(measure(HERE / "instances" / name, planner, options, args.seconds))
         x = runs[-1]
-        print(f"{x['instance']:34} {heuristic:5} {x['status']:8} {x['steps']:5} steps {x['nodes']:>9} nodes "
+        print(f"{x['instance']:34} {planner:5} {x['status']:8} {x['steps']:5} steps {x['nodes']:>9} nodes "
               f"{x['nodes_per_s']:>9} /s", flush=True)
     result = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}, "seconds": args.seconds,
               "runs": runs}
