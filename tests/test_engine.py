@@ -267,3 +267,36 @@ def test_bfs_stores_only_states_a_full_evaluation_keeps(instances_dir, name: str
     for node in range(out.nodes):
         _, h, _, _ = evaluate_root(s.D.states[node], s.P, s.G, s.W, s.C)
         assert h != PRUNED
+
+
+@pytest.mark.parametrize("mode", ["astar", "greedy", "bfs"])
+def test_a_projected_search_tells_states_apart_by_the_kept_kinds_alone(instances_dir, mode: str) -> None:
+    """States that differ only in tiles of the left-out kinds count as one, and each
+    stored state is still exactly where its moves lead."""
+    from tiltcore import formats
+    from tiltcore.engine.search import make_problem, projected
+    from tiltcore.planners.base import Limits
+    from tiltcore.sim import Simulator
+
+    inst = formats.load(instances_dir / "p1" / "cave_4_20_3_2_notfixed_1.json")  # 7 tiles of 4 kinds
+    a = compile_instance(inst)
+    kinds = np.unique(a.kind)[:2]
+    P = projected(make_problem(a), kinds)
+    cols = P.cols
+    assert 0 < len(cols) < a.n and np.all(np.isin(a.kind[cols], kinds))
+    s = Search(a, mode, problem=P)
+    out = s.run(Limits(max_nodes=3_000))
+    full = Search(a, mode)
+    m = full.run(Limits(max_nodes=3_000)).nodes
+    assert len({tuple(full.D.states[i, cols]) for i in range(m)}) < m  # there, the kept tiles repeat
+    n = out.nodes
+    kept = {tuple(s.D.states[i, cols]) for i in range(n)}
+    assert len(kept) == n  # no two stored states agree on the kept tiles
+    sim = Simulator(inst, a)
+    for node in range(0, n, max(1, n // 60)):
+        sim.reset()
+        for move in s.path(node):
+            sim.step(move)
+        here = sim.pos.copy()
+        kernels.canonicalize(here, a.group_start)
+        assert np.array_equal(here, s.D.states[node])

@@ -6,6 +6,7 @@ import pytest
 from test_planners import TINY, brute_force, line_instance
 
 from tiltcore import formats, planners
+from tiltcore.planners import incremental
 from tiltcore.model import Board, GlueRules, Instance, Tile
 from tiltcore.sim import verify
 
@@ -124,6 +125,42 @@ def test_no_tiling_proves_infeasibility() -> None:
     for name in ("mmp", "mmpt"):
         r = planners.solve(inst, name, timeout=5)
         assert r.status == "infeasible"
+
+
+def test_a_round_that_used_its_nodes_starts_over_with_bigger_steps(instances_dir, monkeypatch) -> None:
+    # with rounds of no nodes, every step that runs out of nodes ends its
+    # round: no budget sees two of them, and the budget grows until X is built
+    monkeypatch.setattr(incremental, "ROUND_BUILDS", 0)
+    inst = formats.load(instances_dir / "p1" / "cave_4_40_0_3_notfixed_1.json")
+    builder = incremental.Builder(inst, "mmpt", step_nodes=20)
+    capped: dict[int, int] = {}
+    step = builder.step
+
+    def counted(*args):
+        budget = builder.step_nodes
+        try:
+            return step(*args)
+        except incremental.Escalate:
+            capped[budget] = capped.get(budget, 0) + 1
+            raise
+
+    builder.step = counted
+    r = builder.solve(planners.Limits(timeout=30))
+    assert r.status == "solved" and verify(inst, r.moves)
+    assert capped and set(capped.values()) == {1}
+    assert r.extra["step_nodes"] == 20 * 4 ** len(capped)
+
+
+@pytest.mark.slow
+def test_small_steps_give_way_to_bigger_ones_before_the_tilings_run_out(instances_dir) -> None:
+    # a 5-tile target on a 120x120 maze, with steps that tell states apart
+    # by every tile: at 50,000 nodes a step, every one of its 1,607 tilings
+    # fails before the steps grow; a round of 16 builds' nodes gives way to
+    # 200,000-node steps, which build X from a few tilings
+    inst = formats.load(instances_dir / "p2_unseen" / "maze_5_120_3_5_notfixed_2.json")
+    r = planners.solve(inst, "mmpt", timeout=120, options={"step_project": False})
+    assert r.status == "solved" and r.verified
+    assert r.extra["step_nodes"] == 4 * incremental.STEP_NODES and r.extra["tilings"] < 100
 
 
 @pytest.mark.slow

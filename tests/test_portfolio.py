@@ -83,11 +83,11 @@ def test_auto_returns_within_its_time_limit(instances_dir, timeout: float) -> No
 
 
 def test_auto_can_be_cancelled(instances_dir) -> None:
-    inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
+    inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")
     flag = threading.Event()
     threading.Timer(0.5, flag.set).start()
     r = planners.solve(inst, "auto", timeout=60, stop=flag.is_set)
-    # unsolved within 30 s by any planner of the portfolio: only the stop flag can end it this soon
+    # unsolved within 60 s by any planner of the portfolio: only the stop flag can end it this soon
     assert r.status == "cancelled" and r.moves == "" and r.seconds < 5
 
 

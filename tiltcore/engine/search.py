@@ -63,7 +63,7 @@ MOVE_SLOTS = 1 << 18
 Problem = namedtuple(
     "Problem",
     "blocked offs kind fixed stick group_start target_mask target_cells bit_of dist_x zobrist "
-    "slide_dist alt_key has_seed alt_stop prune tilings",
+    "slide_dist alt_key has_seed alt_stop prune tilings hash_kind cols",
 )
 Work = namedtuple(
     "Work",
@@ -152,6 +152,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     # Arrays are taken out of the tuples once, for short names in the loop.
     blocked, offs, kind, fixed, stick = P.blocked, P.offs, P.kind, P.fixed, P.stick
     group_start, target_mask, zobrist, has_seed = P.group_start, P.target_mask, P.zobrist, P.has_seed
+    hash_kind, cols = P.hash_kind, P.cols
     occ, occ2, labels, labels2 = W.occ, W.occ2, W.labels, W.labels2
     blocked_poly, stack, sizes, child, pos = W.blocked_poly, W.stack, W.sizes, W.child, W.cur
     kids, raw, kid_hash, kid_dir, kid_bond, walls, front = W.kids, W.raw, W.kid_hash, W.kid_dir, W.kid_bond, W.walls, W.front
@@ -160,6 +161,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     bits = table_bits(table)
     low = (np.int64(1) << bits) - 1
     nt = states.shape[1]
+    exact = cols.shape[0] == nt  # states told apart by every tile
     flat = states.reshape(-1)  # for prefetching rows; no row views inside the loop
     # the arrays gd_value takes besides those above
     target_cells, dist_x, slide_dist, bit_of = P.target_cells, P.dist_x, P.slide_dist, P.bit_of
@@ -277,7 +279,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 for t in range(nt):
                     kids[o + t] = raw[o + t]
                 canonicalize_at(kids, o, group_start)
-                hsh = zobrist_at(kids, o, kind, zobrist)
+                hsh = zobrist_at(kids, o, hash_kind, zobrist)
                 kid_hash[idx] = hsh
                 kid_dir[idx] = d
                 prefetch(table, home(hsh, bits))
@@ -310,9 +312,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             o = idx * nt
             hsh = kid_hash[idx]
             d = kid_dir[idx]
-            slot, existing = table_find_at(table, bits, states, kids, o, hsh)
+            slot, existing = table_find_at(table, bits, states, kids, o, hsh, cols)
             if existing >= 0:
-                if mode == ASTAR and flag[existing] != CLOSED and g < gs[existing]:
+                # a shorter way to a state told apart by some tiles only may
+                # lead elsewhere: the node keeps the way to its own state
+                if mode == ASTAR and exact and flag[existing] != CLOSED and g < gs[existing]:
                     gs[existing] = g
                     parent[existing] = node
                     move[existing] = d
@@ -464,13 +468,35 @@ def make_problem(a: Arrays, alt_stop: bool = False, prune: bool = True) -> Probl
     x_rel = (xs - xs[0]).astype(np.int64)
     slide = translation_distance(x_rel, len(x_rel), int(xs[0]), a.blocked, a.offs) if alt else np.zeros(1, np.int32)
     rng = np.random.default_rng(0x7111)
-    zobrist = rng.integers(-(2**63), 2**63 - 1, size=(max(len(a.kind_glues), 1), cells), dtype=np.int64)
+    # one row per kind, and a last row of zeros for tiles a search leaves out (projected())
+    zobrist = rng.integers(-(2**63), 2**63 - 1, size=(max(len(a.kind_glues), 1) + 1, cells), dtype=np.int64)
+    zobrist[-1] = 0
     return Problem(
         a.blocked, a.offs, a.kind, a.fixed, a.stick, a.group_start, a.target_mask, a.target_cells, bit_of,
         bfs_distance(a.blocked, a.target_cells, a.offs), zobrist, slide,
         shape_key(x_rel, len(x_rel)) if alt else 0,  # X's shape key, 0 without the alternative stop
         a.has_seed, alt, prune, tiling_table(a) if prune else no_tilings(a),
+        a.kind.astype(np.int64), np.arange(a.n, dtype=np.int64),
     )
+
+
+def projected(P: Problem, kinds: np.ndarray) -> Problem:
+    """``P`` for a search that tells states apart only by the tiles of ``kinds``.
+
+    The other tiles still move, block and bond as ever, but two states
+    that differ only in where they stand count as one: the first found
+    stands for both. A step that needs one far tile otherwise searches
+    every place the tiles it does not need can take on the way, which
+    grows with their number (maze_25_160_5_5's 24th tile: 1,250 nodes
+    with S and that tile alone, none found in 1,000,000 with one more
+    tile on the board). Plans stay exact (each node's state is the one its
+    moves lead to), the search is no longer complete.
+    """
+    keep = np.isin(P.kind, kinds)
+    if keep.all():
+        return P
+    hash_kind = np.where(keep, P.kind, P.zobrist.shape[0] - 1).astype(np.int64)
+    return P._replace(hash_kind=hash_kind, cols=np.nonzero(keep)[0].astype(np.int64))
 
 
 def make_work(a: Arrays) -> Work:
@@ -607,7 +633,7 @@ class Search:
     def _filled(self, slots: int, nodes: int) -> np.ndarray:
         """A table of ``slots`` slots holding nodes ``0..nodes-1``."""
         table = np.zeros(slots, self.D.table.dtype)
-        table_fill(table, self.D.states, self.P.kind, self.P.zobrist, 0, nodes)
+        table_fill(table, self.D.states, self.P.hash_kind, self.P.zobrist, 0, nodes)
         return table
 
     def _move_table(self, count: int, limits: "Limits | None" = None) -> None:
@@ -629,7 +655,7 @@ class Search:
         n = int(self.sc[NODES])
         lo = int(self.sc[MOVED])
         hi = min(lo + count, n)
-        table_fill(D.next_table, D.states, self.P.kind, self.P.zobrist, lo, hi)
+        table_fill(D.next_table, D.states, self.P.hash_kind, self.P.zobrist, lo, hi)
         self.sc[MOVED] = hi
         if hi == n:
             D = D._replace(table=D.next_table, next_table=np.zeros(1, D.table.dtype))
@@ -643,7 +669,7 @@ class Search:
         D.parent[0] = -1
         D.h[0] = h
         D.flag[0] = TERMINAL if terminal else OPEN
-        hsh = zobrist_hash(self.root, self.P.kind, self.P.zobrist)
+        hsh = zobrist_hash(self.root, self.P.hash_kind, self.P.zobrist)
         bits = table_bits(D.table)
         slot, _ = table_find(D.table, bits, D.states[:0], self.root, hsh)
         D.table[slot] = slot_value(hsh, 0, bits)

@@ -5,7 +5,8 @@ of ``2**bits`` slots (always more than the nodes it holds), a slot holds
 ``node + 1`` (0 = free) in its low ``bits`` bits and the rest of the hash's
 low 32 bits above them as a tag; the home slot comes from the hash's top
 bits. A probe whose tag matches compares the node's stored state, so a
-lookup is exact whatever the hash. A grown table is filled from the states
+lookup is exact whatever the hash (over the columns it is told to compare:
+a search may leave some tiles out of its states' identity). A grown table is filled from the states
 in node order (``table_fill``), a range of nodes at a time if need be. The
 heap is a binary min-heap of int64 keys that pack priority and node index.
 """
@@ -51,9 +52,9 @@ else:
 
 
 @njit(cache=True)
-def same_state(states, node, a, o):
-    """True if stored state ``node`` equals the state in ``a[o:o + n]``."""
-    for k in range(states.shape[1]):
+def same_state(states, node, a, o, cols):
+    """True if stored state ``node`` equals the state in ``a[o:o + n]`` on the columns ``cols``."""
+    for k in cols:
         if states[node, k] != a[o + k]:
             return False
     return True
@@ -86,12 +87,12 @@ def home(h, bits):
 @njit(cache=True)
 def table_find(table, bits, states, state, h):
     """Slot of ``state`` and its node, or the free slot to use and -1."""
-    return table_find_at(table, bits, states, state, 0, h)
+    return table_find_at(table, bits, states, state, 0, h, np.arange(state.shape[0]))
 
 
 @njit(cache=True)
-def table_find_at(table, bits, states, a, o, h):
-    """:func:`table_find` of the state in ``a[o:o + n]``."""
+def table_find_at(table, bits, states, a, o, h, cols):
+    """:func:`table_find` of the state in ``a[o:o + n]``, telling states apart by the columns ``cols``."""
     mask = table.shape[0] - 1
     low = (np.int64(1) << bits) - 1
     tag = h & LOW & ~low
@@ -100,7 +101,7 @@ def table_find_at(table, bits, states, a, o, h):
         v = np.int64(table[i])
         if v == 0:
             return i, -1
-        if (v & ~low) == tag and same_state(states, (v & low) - 1, a, o):
+        if (v & ~low) == tag and same_state(states, (v & low) - 1, a, o, cols):
             return i, (v & low) - 1
         i = (i + 1) & mask
 

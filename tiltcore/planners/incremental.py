@@ -5,8 +5,10 @@ The target is built one tile at a time along a building order
 engine whose goal is the next prefix of the order (engine/goals.py), guided
 by h_MMP, h_MMPT or h_DFP. When a step fails, the next cell for the same
 prefix is tried, then a shorter prefix (so orders sharing a failed prefix
-are skipped), then the next tiling. Without a seed, the finished polyomino
-finally slides onto X.
+are skipped), then the next tiling. When the tilings run out, or a round
+of steps at one node budget has used up its nodes (ROUND_BUILDS), it all
+starts over with steps of four times the budget. Without a seed, the
+finished polyomino finally slides onto X.
 
 Tiles of one kind are interchangeable, so a step adds *any* tile of the
 needed kind; its heuristic is the smallest over the candidates. Without a
@@ -30,7 +32,7 @@ from ..engine.arrays import Arrays, compile_instance
 from ..engine.grid import bfs_distance, translation_distance
 from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
-from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches
+from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
 from .base import Limits, PlannerError, Result, register
 from .shorten import maybe_shorten
@@ -44,13 +46,23 @@ DISTANCE_MB = 64.0
 #: Share of the time left that the orders of one tiling may take.
 TILING_SHARE = 0.4
 #: Nodes one step search may store before the next cell or order is tried
-#: (all of them again with four times as many if nothing else is left), and
+#: (all of them again with four times as many once a round ends), and
 #: the weight on h in its f = g + weight * h. Small steps that give up early
 #: beat long ones: measured on p2-like instances without a seed. Which
 #: order a tiling ends up on turns on which steps give up, so a budget of
 #: 70,000 answers other instances than 50,000 (bench/results/p3_large.md).
 STEP_NODES = 50_000
 STEP_WEIGHT = 2
+#: A round of steps at one budget that has built nothing ends once it has
+#: stored as many nodes as this many whole builds of X could at that budget;
+#: the next round starts over with four times the budget. A small target on
+#: a large board may need bigger steps than thousands of tilings can make up
+#: for (the unseen maze_5_120_3_5: 1,607 tilings at 50,000 nodes, 2 at 200,000).
+ROUND_BUILDS = 16
+
+
+class Escalate(Exception):
+    """The round at this step budget has used its nodes: start over with bigger steps."""
 
 
 class Stop(Exception):
@@ -108,6 +120,10 @@ class Builder:
         self.scratch = a.scratch()
         self.memo: dict = {}
         self.stats = Stats()
+        self.round_end = 0  # nodes after which a capped step ends the round
+        #: Tell a step's states apart by the tiles of the kinds it builds with
+        #: alone (engine/search.py, ``projected``; option step_project).
+        self.project = True
         #: Without a seed, let one step grow S at any of several cells
         #: (option step_multi; off, each step adds one given cell, as in the paper).
         self.multi = False
@@ -232,11 +248,18 @@ class Builder:
         sub = limits.sub(limits.remaining())
         sub.start = limits.start
         sub.max_nodes = self.step_nodes
-        search = Search(self.a, self.mode, goal=goal, problem=self.P, work=self.W, caches=self.C, start=state)
-        out = search.run(sub, phase)
-        self.stats.steps += 1
-        self.stats.nodes += out.nodes
-        self.stats.peak_mb = max(self.stats.peak_mb, out.peak_mb)
+        # a search told apart by fewer tiles is no longer complete: having
+        # seen all its states proves nothing, so the step is searched again
+        # in full
+        problems = [projected(self.P, step_kinds(goal)), self.P] if self.project else [self.P]
+        for problem in problems:
+            search = Search(self.a, self.mode, goal=goal, problem=problem, work=self.W, caches=self.C, start=state)
+            out = search.run(sub, phase)
+            self.stats.steps += 1
+            self.stats.nodes += out.nodes
+            self.stats.peak_mb = max(self.stats.peak_mb, out.peak_mb)
+            if out.status != "infeasible" or problem is self.P:
+                break
         parent = limits.check(0, out.peak_mb)
         if parent is not None:
             raise Stop(parent)
@@ -245,6 +268,8 @@ class Builder:
         elif out.status in ("infeasible", "budget"):
             if out.status == "budget":
                 self.stats.capped += 1
+                if self.stats.nodes > self.round_end:
+                    raise Escalate
             result = (out.status, "", None)
         else:  # timeout, cancelled or memory on the step's own limits
             raise Stop(out.status if out.status != "budget" else "budget")
@@ -489,7 +514,13 @@ class Builder:
         kinds = [g for g in a.kind_glues]
         try:
             while True:
-                found_any = self._tilings(inst, kinds, counts, fixed, limits)
+                self.round_end = self.stats.nodes + ROUND_BUILDS * self.step_nodes * len(inst.target)
+                try:
+                    found_any = self._tilings(inst, kinds, counts, fixed, limits)
+                except Escalate:
+                    self.stats.capped = 0
+                    self.step_nodes *= 4
+                    continue
                 if isinstance(found_any, str):
                     return self._result("solved", found_any)
                 if not found_any:
@@ -551,6 +582,12 @@ class Builder:
         return Result(status, moves=moves, nodes=s.nodes, peak_mb=s.peak_mb, reason=reason, extra=extra)
 
 
+def step_kinds(goal: Gl.Goal) -> np.ndarray:
+    """The kinds of the tiles a step goal builds with: S's and those it may add."""
+    parts = [goal.sub_kinds, goal.next_kinds, goal.alt_kinds[: goal.n_alt].reshape(-1)]
+    return np.unique(np.concatenate([np.asarray(p, np.int64) for p in parts]))
+
+
 def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic: str) -> Result:
     """One incremental planner as a planner result; single-cell targets go to a plain search."""
     if len(instance.target) == 1:
@@ -565,6 +602,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
     builder.multi = bool(options.get("step_multi", False))
+    builder.project = bool(options.get("step_project", True))
     spare_tiles = builder.a.n > len(builder.a.target_cells)
     builder.spares = bool(options.get("spares", False) and not builder.seed and spare_tiles)
     result = builder.solve(limits)
