@@ -164,6 +164,18 @@ def test_small_steps_give_way_to_bigger_ones_before_the_tilings_run_out(instance
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("file", ["maze_20_120_5_3_notfixed_1", "maze_25_160_5_5_notfixed_1"])
+def test_cells_that_fail_last_are_built_first_where_walls_close_them(instances_dir, file: str) -> None:
+    # without a seed the building orders do not see walls, but S ends held
+    # among them: the last cells of these targets open only sideways once S
+    # stands in place. Built first on a second try, they join (mmpt alone
+    # answered neither in 120 s before)
+    inst = formats.load(instances_dir / "p3" / f"{file}.json")
+    r = planners.solve(inst, "mmpt", timeout=120)
+    assert r.status == "solved" and r.verified
+
+
+@pytest.mark.slow
 def test_step_limits_are_respected(instances_dir) -> None:
     inst = formats.load(instances_dir / "p2" / "cave_13_120_5_5_notfixed_1.json")
     r = planners.solve(inst, "mmpt", timeout=1.0)

@@ -32,6 +32,7 @@ def test_steps_that_may_add_any_cell_run_on_small_targets_without_a_seed(instanc
     large = formats.load(instances_dir / "p3" / "cave_25_80_0_3_notfixed_1.json")
     assert "mmp:multi" in dict(schedule(small))
     assert "mmp:multi" not in dict(schedule(large)) and "mmp:spares" in dict(schedule(large))
+    assert schedule(large)[0][0] == "mmpt" and "mmpt:spares" in dict(schedule(large))
 
 
 def test_large_open_boards_without_a_seed_start_with_mmp(instances_dir) -> None:

@@ -7,8 +7,9 @@ by h_MMP, h_MMPT or h_DFP. When a step fails, the next cell for the same
 prefix is tried, then a shorter prefix (so orders sharing a failed prefix
 are skipped), then the next tiling. When the tilings run out, or a round
 of steps at one node budget has used up its nodes (ROUND_BUILDS), it all
-starts over with steps of four times the budget. Without a seed, the
-finished polyomino finally slides onto X.
+starts over with steps of four times the budget. Without a seed, cells
+that fail last are built first on the tiling's next try, and the finished
+polyomino finally slides onto X.
 
 Tiles of one kind are interchangeable, so a step adds *any* tile of the
 needed kind; its heuristic is the smallest over the candidates. Without a
@@ -53,12 +54,23 @@ TILING_SHARE = 0.4
 #: 70,000 answers other instances than 50,000 (bench/results/p3_large.md).
 STEP_NODES = 50_000
 STEP_WEIGHT = 2
+#: Without a seed, when every way to add the last this-many cells fails, the
+#: tiling's build starts over with those cells added as early as its orders
+#: allow. The orders do not see walls without a seed, but S ends held among
+#: them: a cell walled in on one side must join before its other sides
+#: close (maze_25_160_5_5's last cell, open only from below once S is in
+#: place, can be reached while its neighbours are still missing).
+LATE_CELLS = 2
 #: A round of steps at one budget that has built nothing ends once it has
 #: stored as many nodes as this many whole builds of X could at that budget;
 #: the next round starts over with four times the budget. A small target on
 #: a large board may need bigger steps than thousands of tilings can make up
 #: for (the unseen maze_5_120_3_5: 1,607 tilings at 50,000 nodes, 2 at 200,000).
 ROUND_BUILDS = 16
+
+
+class Reorder(Exception):
+    """The last cells of a build failed: build again with them first."""
 
 
 class Escalate(Exception):
@@ -305,6 +317,10 @@ class Builder:
             grace = float("inf")
         until = time.process_time() + grace
         deepest = 0
+        early: list[int] = []  # cells (indices) that failed last, in the order found: built first
+
+        def rank(group: tuple[int, ...]) -> int:
+            return min((early.index(i) for i in group if i in early), default=len(early))
 
         def extend(mask: int, placed: list[int], state: np.ndarray, moves: str) -> str | None:
             nonlocal until, deepest
@@ -330,11 +346,14 @@ class Builder:
                 h = self.root_h(state, goal)
                 if h != PRUNED:
                     options.append((len(group), h, group, new, goal))
-            options.sort(key=lambda o: o[:3])
+            options.sort(key=lambda o: (rank(o[2]),) + o[:3])
+            if self.multi and options and rank(options[0][2]) < len(early):
+                options = [o for o in options if rank(o[2]) < len(early)]  # a step for the early cells alone
             if not self.seed and self.multi and len(options) > 1:
                 done = grow_any(mask, placed, state, moves, options)
                 if done is not None:
                     return done
+                reorder(mask)
                 dead.add(dead_key)
                 return None
             for _, _, group, new, goal in options:
@@ -353,8 +372,18 @@ class Builder:
             # Every way on from these tiles failed. Another order of the same
             # tiles would stand in another configuration, but usually fails
             # alike: skip it (otherwise the orders of a prefix explode).
+            reorder(mask)
             dead.add(dead_key)
             return None
+
+        def reorder(mask: int) -> None:
+            """Start over with the missing cells first if they are the last few and new."""
+            if self.seed or n - mask.bit_count() > LATE_CELLS:
+                return
+            missing = [i for i in range(n) if not mask >> i & 1 and i not in early]
+            if missing:
+                early.extend(missing)
+                raise Reorder
 
         def grow_any(mask: int, placed: list[int], state: np.ndarray, moves: str, options: list) -> str | None:
             """One step that may add any of the options' cells (no seed): S grows
@@ -379,11 +408,16 @@ class Builder:
             return None
 
         start = a.initial_state()
-        for s in self._ranked_starts(orders, cells, kinds, start):
-            done = extend(1 << s, [cells[s]], start, "")
-            if done is not None:
-                return done
-        return None
+        while True:
+            try:
+                for s in self._ranked_starts(orders, cells, kinds, start):
+                    done = extend(1 << s, [cells[s]], start, "")
+                    if done is not None:
+                        return done
+                return None
+            except Reorder:
+                dead.clear()
+                until = time.process_time() + grace
 
     def multi_goal(self, placed: list[int], news: list[tuple[int, ...]], goals: list[Gl.Goal]) -> Gl.Goal:
         """A step goal (no seed) reached when S grows at any of the cells ``news``.

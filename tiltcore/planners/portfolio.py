@@ -89,7 +89,12 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
         elif all_sticky(instance) and instance.extra_tiles > 0:
             first = [("mmpt:spares", 0.5), ("mmp:multi", 0.85)]
         return first + [("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
-    return [("mmpt", 0.4), ("mmp:spares", 0.4), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+    # targets of LARGE_TARGET tiles or more: mmpt answered five of p3's
+    # instances without a seed in 0.4-7 s of planning, mmpt with spares
+    # maze_20_160_10_3 in 27-32 s (no other member in 60 s), mmp with
+    # spares cave_20_160_10_3 in 2-2.3 s (mmpt in 24 s); at 60 s they get
+    # 12, 38 and 6 s
+    return [("mmpt", 0.2), ("mmpt:spares", 0.8), ("mmp:spares", 0.6), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
