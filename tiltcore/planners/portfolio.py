@@ -90,11 +90,11 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
             first = [("mmpt:spares", 0.5), ("mmp:multi", 0.85)]
         return first + [("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
     # targets of LARGE_TARGET tiles or more: mmpt answered five of p3's
-    # instances without a seed in 0.4-7 s of planning, mmpt with spares
-    # maze_20_160_10_3 in 27-32 s (no other member in 60 s), mmp with
-    # spares cave_20_160_10_3 in 2-2.3 s (mmpt in 24 s); at 60 s they get
-    # 12, 38 and 6 s
-    return [("mmpt", 0.2), ("mmpt:spares", 0.8), ("mmp:spares", 0.6), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+    # instances without a seed in 0.4-7 s of planning, mmp with spares
+    # cave_20_160_10_3 in 1.3-2.3 s (mmpt in 17-24 s), mmpt with spares
+    # maze_20_160_10_3 in 23-32 s (no other member in 60 s); at 60 s they
+    # get 11, 5 and 38 s
+    return [("mmpt", 0.18), ("mmp:spares", 0.1), ("mmpt:spares", 0.85), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
 #: Options of the variants a schedule may name as ``planner:variant``.
