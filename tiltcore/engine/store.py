@@ -4,11 +4,12 @@ The table is open addressing (linear probing) over uint32 slots. In a table
 of ``2**bits`` slots (always more than the nodes it holds), a slot holds
 ``node + 1`` (0 = free) in its low ``bits`` bits and the rest of the hash's
 low 32 bits above them as a tag; the home slot comes from the hash's top
-bits. A probe whose tag matches compares the node's stored state, so a
-lookup is exact whatever the hash (over the columns it is told to compare:
-a search may leave some tiles out of its states' identity). A grown table is filled from the states
-in node order (``table_fill``), a range of nodes at a time if need be. The
-heap is a binary min-heap of int64 keys that pack priority and node index.
+bits. A probe whose tag matches compares the node's stored state on the
+columns it is given (a search may leave some tiles out of what tells its
+states apart), so a lookup is exact whatever the hash. A grown table is
+filled from the states in node order (``table_fill``), a range of nodes at
+a time if need be. The heap is a binary min-heap of int64 keys that pack
+priority and node index.
 """
 
 from __future__ import annotations
