@@ -24,10 +24,13 @@ from pathlib import Path
 from tiltcore import formats, planners
 
 HERE = Path(__file__).resolve().parent
-#: (instance under bench/instances, planner, options): large boards without a seed.
+#: (instance under bench/instances, planner, options): large boards without a
+#: seed on which the planner searches for seconds, so the rate is the steps'
+#: (p2's cave_13_120_5_5 and maze_15_80_3_5, measured before, are now
+#: answered in 0.05-0.13 CPU s, where setting up the steps weighs most).
 CASES = [
-    ("p2/cave_13_120_5_5_notfixed_1.json", "mmp", {"step_multi": True}),
-    ("p2/maze_15_80_3_5_notfixed_1.json", "mmpt", {}),
+    ("p3/maze_20_160_10_3_notfixed_1.json", "mmpt", {"spares": True}),
+    ("p3/cave_30_120_5_1_notfixed_1.json", "mmpt", {}),
     ("p3/maze_20_120_5_3_notfixed_1.json", "mmpt", {}),
     ("p3/cave_25_80_10_1_notfixed_1.json", "mmp", {"spares": True}),
 ]
