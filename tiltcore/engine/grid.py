@@ -57,16 +57,6 @@ def inside(anchor, rel, size, mask):
 
 
 @njit(cache=True)
-def shape_key(rel, size):
-    """A 64-bit key of a shape (its sorted relative offsets)."""
-    h = np.int64(size) * np.int64(0x9E3779B97F4A7C15 - 2**64)
-    for k in range(size):
-        h = (h ^ np.int64(rel[k])) * np.int64(0x100000001B3)
-        h ^= h >> np.int64(29)
-    return h
-
-
-@njit(cache=True)
 def translation_distance(rel, size, start, blocked, offs):
     """Slides (walls only) from every anchor to ``start``'s placement (-1 unreachable).
 

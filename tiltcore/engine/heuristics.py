@@ -24,12 +24,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .grid import fits, inside, placement_masks, reaches_mask, shape_key
+from .grid import fits, inside, placement_masks, reaches_mask
+from .keys import keys_key, kinds_key, salted, shape_key, slot_of
 from .kernels import clear_occupancy, fill_occupancy, sort_range
 
 PRUNED = -1
 SIZE, LO, KEY = 0, 1, 2  # rows of the largest-polyominoes buffer ``big``
-MIX = np.int64(0x5851F42D4C957F2D)
 
 
 @njit(cache=True)
@@ -39,7 +39,7 @@ def cache_get(keys, vals, key):
     Everything kept here can be recomputed, so a newer entry simply replaces
     an older one in its slot; memory stays fixed whatever the search does.
     """
-    i = ((key * MIX) >> np.int64(17)) & (keys.shape[0] - 1)
+    i = slot_of(key, keys.shape[0] - 1)
     if vals[i] >= 0 and keys[i] == key:
         return vals[i]
     return np.int8(-1)
@@ -47,7 +47,7 @@ def cache_get(keys, vals, key):
 
 @njit(cache=True)
 def cache_put(keys, vals, key, value):
-    i = ((key * MIX) >> np.int64(17)) & (keys.shape[0] - 1)
+    i = slot_of(key, keys.shape[0] - 1)
     keys[i] = key
     vals[i] = value
 
@@ -105,7 +105,7 @@ def reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, que
 
     Only used when the pool of exact reach maps is full (very large targets).
     """
-    ck = key ^ (np.int64(anchor + 1) * MIX)
+    ck = salted(key, anchor)
     v = cache_get(lossy_keys, lossy_vals, ck)
     if v >= 0:
         return v == 1
@@ -113,7 +113,7 @@ def reaches_cached(rel, size, key, anchor, blocked, target_mask, offs, seen, que
     mark = np.int8(1 if found else 0)
     # Every anchor the search visited lies in the same translation component.
     for k in range(visited):
-        cache_put(lossy_keys, lossy_vals, key ^ (np.int64(queue[k] + 1) * MIX), mark)
+        cache_put(lossy_keys, lossy_vals, salted(key, queue[k]), mark)
     return found
 
 
@@ -154,7 +154,7 @@ def find_shape(rel, size, key, table, rels):
     holds the size where the first offset (always 0) would be.
     """
     mask = table.shape[0] - 1
-    i = ((key * MIX) >> np.int64(17)) & mask
+    i = slot_of(key, mask)
     while table[i, 1] >= 0:
         if table[i, 0] == key:
             s = table[i, 1]
@@ -185,19 +185,6 @@ def add_shape(rel, size, key, slot, table, rels, used, reach, target_cells, targ
     return s
 
 
-EMBED_SALT = np.int64(0x2545F4914F6CDD1D)
-
-
-@njit(cache=True)
-def kinds_key(key, lo, size, pcells, occ, kind):
-    """Cache key of a polyomino with its tile kinds (shape key and kinds in cell order)."""
-    ek = key ^ EMBED_SALT
-    for k in range(size):
-        ek = (ek ^ (kind[occ[pcells[lo + k]] - 1] + 1)) * np.int64(0x100000001B3)
-        ek ^= ek >> np.int64(29)
-    return ek
-
-
 @njit(cache=True)
 def embeds(rel, size, lo, pcells, occ, kind, tilings, target_cells, target_mask, bit_of):
     """True if the polyomino, kinds included, sits in some tiling of X at some placement.
@@ -219,15 +206,6 @@ def embeds(rel, size, lo, pcells, occ, kind, tilings, target_cells, target_mask,
             if ok:
                 return True
     return False
-
-
-@njit(cache=True)
-def pack_key(big, nbig):
-    """Cache key of a packing question: the sorted shape keys of its polyominoes."""
-    ck = np.int64(nbig)
-    for b in range(nbig):
-        ck = (ck ^ big[KEY, b]) * np.int64(0x100000001B3)
-    return ck
 
 
 @njit(cache=True)
@@ -428,7 +406,7 @@ def gd_value(
                 for r in range(3):
                     big[r, j - 1], big[r, j] = big[r, j], big[r, j - 1]
                 j -= 1
-        ck = pack_key(big, nbig)
+        ck = keys_key(big[KEY], nbig)
         v = cache_get(lossy_keys, lossy_vals, ck)
         if v == 0 or (v < 0 and not packs(
             ck, big, nbig, pcells, rel, masks, target_cells, target_mask, bit_of, lossy_keys, lossy_vals,

@@ -226,6 +226,13 @@ MASK_POLYS = 63
 
 
 @njit(cache=True)
+def low_mask(count):
+    """Mask of bits ``0..count-1`` for 1 <= count <= 63, with no signed overflow on the way."""
+    half = np.int64(1) << (count - 1)
+    return half - 1 + half
+
+
+@njit(cache=True)
 def poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front):
     """What stops each polyomino, per direction; the four steps of a configuration share it.
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .keys import slot_of
+
 #: Most tiles a mask holds (int64, sign bit unused).
 MAX_TILES = 63
 FOUND, NONE, BUDGET = 1, 0, -1
@@ -108,8 +110,7 @@ def removal_ok(mask, i, seed, n, bonded, cell, catch, wall, exit_, gw, mark, que
 @njit(cache=True)
 def _dead_has(keys, gen, g, mask):
     size = keys.shape[0]
-    h = (mask * np.int64(-7046029254386353131)) >> np.int64(17)
-    s = h & (size - 1)
+    s = slot_of(mask, size - 1)
     while gen[s] == g:
         if keys[s] == mask:
             return True
@@ -122,8 +123,7 @@ def _dead_add(keys, gen, g, mask, used):
     size = keys.shape[0]
     if 10 * (used[0] + 1) > 7 * size:
         return  # full enough: stop remembering (the search stays correct, only slower)
-    h = (mask * np.int64(-7046029254386353131)) >> np.int64(17)
-    s = h & (size - 1)
+    s = slot_of(mask, size - 1)
     while gen[s] == g:
         if keys[s] == mask:
             return

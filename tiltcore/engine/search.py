@@ -36,12 +36,13 @@ from .goals import (
     CONFIG, GD, STEP, Goal, config_value, empty_goal, evaluate_config, evaluate_step, goal_bytes, is_gd_goal,
     step_params, step_value,
 )
-from .grid import bfs_distance, shape_key, slide_path, translation_distance
+from .grid import bfs_distance, slide_path, translation_distance
 from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
 from .kernels import (
     MASK_POLYS, any_of_size, assembled, bond_labels, canonicalize, canonicalize_at, clear_occupancy, fill_occupancy,
-    move_out, new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_at, zobrist_hash,
+    low_mask, move_out, new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_at, zobrist_hash,
 )
+from .keys import shape_key
 from .store import (
     LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_fill, table_find, table_find_at,
 )
@@ -257,7 +258,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
             masked = count <= MASK_POLYS
             if masked:
                 poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
-            everyone = (np.int64(1) << count) - 1
+            everyone = low_mask(count)
             # ``raw`` and ``kids`` hold child k of bank b at offset (4 b + k) * nt, in the
             # parent's tile order and canonical; the table slots they need load side by side
             nk = 0
