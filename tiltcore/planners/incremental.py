@@ -201,7 +201,7 @@ class Builder:
         nxt = np.sort(np.concatenate([sub, np.array(new, np.int64)]))
         next_rel = nxt - nxt[0]
         goal = base._replace(
-            hmode=self.hmode, dest_off=new[0] - anchor, next_rel=next_rel,
+            hmode=self.hmode, dest_off=np.int64(new[0] - anchor), next_rel=next_rel,
             next_kinds=np.array([kinds[c] for c in nxt], np.int64),
         )
         need_lo, need_hi = self.groups.get(kinds[new[0]], (0, 0))
