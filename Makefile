@@ -4,20 +4,22 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 BASE   := $(VENV)/.installed
 TEST   := $(VENV)/.installed-test
+# the versions CI tested; `make lock` refreshes them
+LOCK   := constraints.txt
 
-.PHONY: install run test bench clean
+.PHONY: install run test bench lock clean
 
 install: $(BASE)
 
-$(BASE): pyproject.toml
+$(BASE): pyproject.toml $(LOCK)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e .
+	$(PY) -m pip install -q -c $(LOCK) --upgrade pip
+	$(PY) -m pip install -q -c $(LOCK) -e .
 	$(PY) -m tiltcore.warm
 	touch $@
 
 $(TEST): $(BASE)
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -c $(LOCK) -e '.[test]'
 	touch $@
 
 run: $(BASE)
@@ -31,6 +33,17 @@ test: $(TEST)
 
 bench: $(BASE)
 	$(PY) bench/engine.py
+
+# the newest releases pyproject.toml admits, installed in a scratch venv and
+# written to $(LOCK); then `make test` installs and checks them
+lock:
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install -q --upgrade pip
+	.venv-lock/bin/python -m pip install -q -e '.[test]'
+	{ echo "# Versions the suite passed with: make run and make test install these (make lock refreshes them)."; \
+	  .venv-lock/bin/python -m pip freeze --all --exclude-editable | grep -v '^setuptools=='; } > $(LOCK)
+	rm -rf .venv-lock
 
 clean:
 	rm -rf $(VENV) build *.egg-info
