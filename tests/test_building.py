@@ -121,4 +121,4 @@ def test_building_orders_of_an_instance_start_at_its_seed() -> None:
 def test_enumeration_stops_at_its_deadline() -> None:
     square = [(x, y) for x in range(4) for y in range(4)]
     with pytest.raises(TimeoutError):
-        list(BuildingOrders({c: STICKY for c in square}, RULES, deadline=0.0).orders())
+        list(BuildingOrders({c: STICKY for c in square}, RULES, expired=lambda: True).orders())

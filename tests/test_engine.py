@@ -124,12 +124,13 @@ def test_stored_node_costs_are_compact(instances_dir) -> None:
     assert out.nodes >= 200_000 and s.bytes_per_node() < 64
 
 
-def test_a_node_budget_ends_a_search_at_the_same_node_at_any_speed(instances_dir, monkeypatch) -> None:
-    """Chunks follow the clock, but none runs past the budget: slow and fast runs stop alike."""
+@pytest.mark.parametrize("mode", ["bfs", "astar", "greedy"])
+def test_a_node_budget_ends_a_search_at_the_same_node_at_any_speed(instances_dir, monkeypatch, mode) -> None:
+    """Chunks follow the clock (Limits.pace), but the kernel stops at the budget: slow and fast runs stop alike."""
     import itertools
 
     from tiltcore import formats
-    from tiltcore.engine import search as search_module
+    from tiltcore.planners import base
     from tiltcore.planners.base import Limits
 
     inst = formats.load(instances_dir / "p1" / "cave_6_30_3_1_notfixed_1.json")
@@ -137,8 +138,8 @@ def test_a_node_budget_ends_a_search_at_the_same_node_at_any_speed(instances_dir
     runs = []
     for tick in (0.0, 0.1):  # chunks that seem to take no time (they grow), or 0.1 s each (they shrink)
         clock = itertools.count()
-        monkeypatch.setattr(search_module.time, "perf_counter", lambda: next(clock) * tick)
-        s = Search(a, "greedy")
+        monkeypatch.setattr(base.time, "perf_counter", lambda: next(clock) * tick)
+        s = Search(a, mode)
         out = s.run(Limits(max_nodes=20_000))
         runs.append((out.status, out.nodes, s.D.states[: out.nodes].copy()))
     assert runs[0][0] == runs[1][0] == "budget"

@@ -16,7 +16,6 @@ try the next cell for that prefix instead of the next whole order.
 from __future__ import annotations
 
 import random
-import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Mapping, Sequence
 
@@ -35,8 +34,12 @@ class OutOfDraws(Exception):
     """A tiling search used up its budget of assignments (see :func:`tilings`)."""
 
 
-def _check_deadline(deadline: float | None) -> None:
-    if deadline is not None and time.monotonic() > deadline:
+#: Says whether the caller's time limit is over (Limits.past_deadline): building reads no clock itself.
+Expired = Callable[[], bool]
+
+
+def _check_expired(expired: Expired | None) -> None:
+    if expired is not None and expired():
         raise TimeoutError("building orders: out of time")
 
 
@@ -47,7 +50,7 @@ def tilings(
     rules: GlueRules,
     fixed: Mapping[Cell, int] | None = None,
     prefer: Callable[[Cell], Sequence[int]] | None = None,
-    deadline: float | None = None,
+    expired: Expired | None = None,
     budget: list[int] | None = None,
 ) -> Iterator[dict[Cell, int]]:
     """Every assignment ``cell -> kind index`` of X whose tiles all bond, one at a time.
@@ -55,7 +58,7 @@ def tilings(
     ``counts[k]`` tiles of kind ``kinds[k]`` are available; ``fixed`` presets
     cells (the seed's). ``prefer(cell)`` orders the kinds tried for a cell
     (and may leave out kinds that can never be there).
-    Raises TimeoutError past ``deadline`` (``time.monotonic()`` seconds), so a
+    Raises TimeoutError once ``expired()`` says the time limit is over, so a
     caller can tell an exhausted enumeration from an interrupted one, and
     :class:`OutOfDraws` once ``budget[0]`` assignments have been tried.
     """
@@ -104,7 +107,7 @@ def tilings(
         return len(reach) == n
 
     def place(depth: int) -> Iterator[dict[Cell, int]]:
-        _check_deadline(deadline)
+        _check_expired(expired)
         if budget is not None:
             budget[0] -= 1
             if budget[0] < 0:
@@ -138,7 +141,7 @@ def drawn_tilings(
     rules: GlueRules,
     fixed: Mapping[Cell, int] | None = None,
     prefer: Callable[[Cell], Sequence[int]] | None = None,
-    deadline: float | None = None,
+    expired: Expired | None = None,
     seed: int = 0,
     patience: int = 8,
     draw_nodes: int = 20_000,
@@ -162,7 +165,7 @@ def drawn_tilings(
     def key(t: dict[Cell, int]) -> tuple[int, ...]:
         return tuple(t[c] for c in cells)
 
-    first = next(tilings(cells, kinds, counts, rules, fixed, prefer, deadline), None)
+    first = next(tilings(cells, kinds, counts, rules, fixed, prefer, expired), None)
     if first is None:
         return
     seen.add(key(first))
@@ -172,7 +175,7 @@ def drawn_tilings(
     while misses < patience:
         shuffled = {c: rng.sample(v, len(v)) for c, v in options.items()}
         try:
-            t = next(tilings(cells, kinds, counts, rules, fixed, shuffled.__getitem__, deadline, [draw_nodes]), None)
+            t = next(tilings(cells, kinds, counts, rules, fixed, shuffled.__getitem__, expired, [draw_nodes]), None)
         except OutOfDraws:
             misses += 1
             continue
@@ -182,7 +185,7 @@ def drawn_tilings(
         misses = 0
         seen.add(key(t))
         yield t
-    for t in tilings(cells, kinds, counts, rules, fixed, prefer, deadline):
+    for t in tilings(cells, kinds, counts, rules, fixed, prefer, expired):
         if key(t) not in seen:
             yield t
 
@@ -205,7 +208,7 @@ class BuildingOrders:
         rules: GlueRules,
         seed: Cell | None = None,
         walls: Callable[[Cell], bool] | None = None,
-        deadline: float | None = None,
+        expired: Expired | None = None,
         pairs: bool = False,
     ):
         self.cells: list[Cell] = sorted(tiling)
@@ -215,7 +218,7 @@ class BuildingOrders:
         self.rules = rules
         self.seed = self.index[seed] if seed is not None else None
         self.walls = walls
-        self.deadline = deadline
+        self.expired = expired
         n = len(self.cells)
         self.full = (1 << n) - 1
         self.bonded = [0] * n  # bit mask of the neighbours each tile bonds with
@@ -342,7 +345,7 @@ class BuildingOrders:
         """
         hit = self._completable.get(mask)
         if hit is None:
-            _check_deadline(self.deadline)
+            _check_expired(self.expired)
             if self._fast is not None:
                 hit = self._down_to(mask)
             else:
@@ -446,7 +449,7 @@ def instance_kinds(instance: Instance) -> tuple[list[tuple[Glues, bool]], list[i
     return kinds, [count[k] for k in kinds]
 
 
-def building_orders(instance: Instance, deadline: float | None = None) -> Iterator[tuple[dict[Cell, Glues], list[Cell]]]:
+def building_orders(instance: Instance, expired: Expired | None = None) -> Iterator[tuple[dict[Cell, Glues], list[Cell]]]:
     """Candidate building orders of an instance's target: ``(tiling, order)`` pairs, lazily.
 
     Tilings use the instance's tiles (the seed on its own cell); for each
@@ -456,8 +459,8 @@ def building_orders(instance: Instance, deadline: float | None = None) -> Iterat
     seed = instance.seed
     fixed = {seed.cell: kinds.index(seed.kind)} if seed else None
     walls = (lambda c: not instance.board.is_open(*c)) if seed else None
-    for tiling in tilings(instance.target, [k[0] for k in kinds], counts, instance.glue_rules, fixed, deadline=deadline):
+    for tiling in tilings(instance.target, [k[0] for k in kinds], counts, instance.glue_rules, fixed, expired=expired):
         glues = {c: kinds[k][0] for c, k in tiling.items()}
-        orders = BuildingOrders(glues, instance.glue_rules, seed.cell if seed else None, walls, deadline)
+        orders = BuildingOrders(glues, instance.glue_rules, seed.cell if seed else None, walls, expired)
         for order in orders.orders():
             yield glues, order

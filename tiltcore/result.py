@@ -75,8 +75,12 @@ class Result:
     moves : str
         The plan over ``NESW``, empty unless solved.
     length, seconds, nodes, peak_mb, verified
-        Plan length, wall seconds, search nodes stored, peak memory in MB,
-        and whether the replay assembled the target.
+        Plan length, wall seconds, search nodes stored (the work done, the
+        same on any machine), peak memory in MB, and whether the replay
+        assembled the target.
+    capped : bool
+        True if the time limit stopped some of the work: only then may
+        another machine, or another load, give another answer.
     planner : str
         The registered name that produced it.
     reason : str or None
@@ -100,6 +104,7 @@ class Result:
     reason: str | None = None
     extra: dict = field(default_factory=dict)
     lower_bound: int | None = None
+    capped: bool = False
 
     def to_dict(self) -> dict:
         """The record as JSON-ready values (rounded times, no inf or nan)."""

@@ -21,7 +21,6 @@ just for children where a bond may have formed.
 
 from __future__ import annotations
 
-import time
 from collections import namedtuple
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -29,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from ..building import tilings
+from ..building import OutOfDraws, tilings
 from .arrays import Arrays
 from .borrow import borrowed
 from .goals import (
@@ -55,7 +54,7 @@ MODES = {"bfs": BFS, "astar": ASTAR, "greedy": GREEDY}
 CONTINUE, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 OPEN, CLOSED, TERMINAL = 0, 1, 2
 # scalar slots
-NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED, WEIGHT = range(10)
+NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED, WEIGHT, LIMIT = range(11)
 #: A* weighs h by sc[WEIGHT] / WEIGHT_ONE in f (weighted A*; WEIGHT_ONE is plain A*).
 WEIGHT_ONE = 64
 #: Nodes put into the next table per pause between chunks while the table grows.
@@ -146,7 +145,12 @@ def _evaluate(child, labels, count, P, G, W, C):
 
 @njit(cache=True)
 def search_chunk(mode, P, G, W, D, sc, C, budget):
-    """Expand up to ``budget`` nodes; returns CONTINUE, FOUND, EXHAUSTED or GROW."""
+    """Expand up to ``budget`` nodes; returns CONTINUE, FOUND, EXHAUSTED or GROW.
+
+    It also returns CONTINUE as soon as an expansion has stored
+    ``sc[LIMIT]`` nodes or more, so a node budget ends a search at the
+    same node however its work is cut into chunks.
+    """
     # The caller holds every array until the chunk returns, so the loop
     # borrows them (borrow.py): handing them on to kernels counts nothing.
     P, G, W, D, C, sc = borrowed(P), borrowed(G), borrowed(W), borrowed(D), borrowed(C), borrowed(sc)
@@ -390,6 +394,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 sc[HEAPSIZE] = heap_push(heap, sc[HEAPSIZE], _key(mode, g, hv, aux, n, sc[WEIGHT]))
             n += 1
         sc[EXPANDED] += 1
+        if n >= sc[LIMIT]:
+            if pend >= 0:  # the next node's children wait unstored: it goes back to the queue
+                sc[HEAD] -= 1
+            sc[NODES] = n
+            return CONTINUE
 
 
 @njit(cache=True, inline='always')
@@ -432,13 +441,17 @@ def no_tilings(a: Arrays) -> np.ndarray:
     return np.zeros((0, max(len(a.target_cells), 1)), np.int16)
 
 
-def tiling_table(a: Arrays, limit: int = 2048, seconds: float = 0.2) -> np.ndarray:
+#: Assignments the tiling table may try (building.tilings) before the check is left out.
+TABLE_DRAWS = 50_000
+
+
+def tiling_table(a: Arrays, limit: int = 2048, draws: int = TABLE_DRAWS) -> np.ndarray:
     """Kinds of X's cells (in ``target_cells`` order) in every tiling of X whose tiles all bond.
 
     One row per tiling (building.tilings); a row of -1 when there is none,
     so no polyomino sits in X. With a seed (its polyomino is checked by
-    position alone) or more than ``limit`` tilings or ``seconds`` spent, no
-    rows: the check is left out.
+    position alone), more than ``limit`` tilings or more than ``draws``
+    assignments tried, no rows: the check is left out.
     """
     n_target = len(a.target_cells)
     if a.has_seed or n_target < 2:
@@ -447,11 +460,11 @@ def tiling_table(a: Arrays, limit: int = 2048, seconds: float = 0.2) -> np.ndarr
     counts = np.bincount(a.kind, minlength=len(a.kind_glues)).tolist()
     rows = []
     try:
-        for t in tilings(cells, a.kind_glues, counts, a.instance.glue_rules, deadline=time.monotonic() + seconds):
+        for t in tilings(cells, a.kind_glues, counts, a.instance.glue_rules, budget=[draws]):
             rows.append([t[c] for c in cells])
             if len(rows) > limit:
                 return no_tilings(a)
-    except TimeoutError:
+    except OutOfDraws:
         return no_tilings(a)
     if not rows:
         return np.full((1, n_target), -1, np.int16)
@@ -574,7 +587,7 @@ class Search:
             np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.uint32), np.zeros(cap if heap else 8, np.int64),
             np.zeros(1, np.uint32),
         )
-        self.sc = np.zeros(10, dtype=np.int64)
+        self.sc = np.zeros(11, dtype=np.int64)
         self.reset(start)
 
     def reset(self, start: np.ndarray | None = None, goal: Goal | None = None) -> None:
@@ -588,6 +601,7 @@ class Search:
         self.sc[GOAL] = -1
         self.sc[BEST_H] = 2**40
         self.sc[BEST_NODE] = 0
+        self.sc[LIMIT] = MAX_NODES
         root = (self.a.initial_state() if start is None else np.asarray(start, dtype=self.a.dtype)).copy()
         canonicalize(root, self.a.group_start)
         self.root = root
@@ -699,21 +713,22 @@ class Search:
         return None
 
     def run(self, limits: "Limits", phase: str = "") -> Outcome:
-        """Search until a plan is found, the space is exhausted or a limit hits."""
+        """Search until a plan is found, the space is exhausted or a limit hits.
+
+        The nodes it stores are charged to ``limits``; its node budget
+        (``limits.nodes_left()``) ends the search at the same node on any
+        machine.
+        """
         first = self.start()
         if first is not None:
-            limits.check(1, first.peak_mb)
+            limits.charge(first.nodes)
+            limits.note_mb(first.peak_mb)
             return first
-        budget = 256
+        left = limits.nodes_left()
+        self.sc[LIMIT] = MAX_NODES if left is None else max(left, 1)
+        budget = limits.pace()
         while True:
-            chunk = budget
-            if limits.max_nodes is not None:
-                # An expansion stores at most four nodes, so no chunk passes the
-                # node budget: the search ends at the same node however fast it runs.
-                chunk = min(budget, max(1, (limits.max_nodes - int(self.sc[NODES])) // 4))
-            t0 = time.perf_counter()
-            code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, chunk)
-            dt = time.perf_counter() - t0
+            code = search_chunk(self.mode, self.P, self.G, self.W, self.D, self.sc, self.C, budget)
             if code == FOUND:
                 return self._outcome("solved", limits)
             if code == EXHAUSTED:
@@ -723,17 +738,13 @@ class Search:
                 if status is not None:
                     return self._outcome(status, limits)
                 continue
-            # aim for chunks of about 20 ms
-            if dt < 0.01:
-                budget = min(budget * 2, 1 << 22)
-            elif dt > 0.04:
-                budget = max(budget // 2, 16)
+            budget = limits.pace(budget)
             status = limits.check(int(self.sc[NODES]), self.megabytes())
             if status is not None:
                 return self._outcome(status, limits)
             if self.D.next_table.shape[0] > 1 or 2 * (int(self.sc[NODES]) + 4) > self.D.table.shape[0]:
                 self._move_table(MOVE_SLOTS, limits)
-            limits.report(int(self.sc[NODES]), self.frontier(), self.best_h(), phase)
+            limits.report(limits.spent + int(self.sc[NODES]), self.frontier(), self.best_h(), phase)
 
     def run_bounded(self, expansions: int) -> str:
         """Expand at most ``expansions`` nodes (RRT expansions): solved, infeasible or budget.
@@ -788,7 +799,8 @@ class Search:
 
     def _outcome(self, status: str, limits: "Limits") -> Outcome:
         mb = self.megabytes()
-        limits.check(int(self.sc[NODES]), mb)
+        limits.note_mb(mb)
+        limits.charge(int(self.sc[NODES]))
         moves = self.path(int(self.sc[GOAL])) if status == "solved" else ""
         return Outcome(status, moves, int(self.sc[NODES]), int(self.sc[EXPANDED]), mb, self.best_h(), int(self.sc[PRUNED_COUNT]))
 

@@ -94,6 +94,9 @@ def solve(
         Seconds of planning before the run ends with ``timeout``; None for no limit.
     max_nodes, max_mb : int or float, optional
         Node and memory budgets; reaching one ends the run with ``budget``.
+        Below the timeout, the same instance, planner, options and budget
+        give the same plan on any machine (``capped`` says when the timeout
+        cut the run short).
     progress : callable, optional
         Called with a :class:`Progress` about twice a second.
     stop : callable, optional
@@ -116,7 +119,7 @@ def solve(
     spec = get(planner)
     check_applicable(spec, instance)
     limits = Limits(timeout, max_nodes, max_mb, stop, progress)
-    t0 = time.perf_counter()
+    t0 = time.perf_counter()  # report
     try:
         result = spec.fn(instance, limits, dict(options or {}))
     except MemoryError:
@@ -127,15 +130,17 @@ def solve(
         result = Result(Status.FAILED, reason=f"{type(e).__name__}: {e}", extra={"traceback": traceback.format_exc(limit=5)})
     result.status = Status(result.status)
     result.planner = planner
-    result.seconds = time.perf_counter() - t0
+    result.seconds = time.perf_counter() - t0  # report
     result.peak_mb = max(result.peak_mb, limits.peak_mb)
+    result.nodes = max(result.nodes, limits.spent)
+    result.capped = limits.capped or result.status == Status.TIMEOUT
     if result.status == Status.SOLVED:
         result.length = len(result.moves)
         result.verified = verify(instance, result.moves)
         if not result.verified:
             result = Result(
                 Status.FAILED, moves=result.moves, length=len(result.moves), seconds=result.seconds,
-                nodes=result.nodes, peak_mb=result.peak_mb, planner=planner,
+                nodes=result.nodes, peak_mb=result.peak_mb, planner=planner, capped=result.capped,
                 reason="internal error: the plan did not assemble the target on replay",
             )
     else:

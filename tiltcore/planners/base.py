@@ -26,8 +26,13 @@ StopFn = Callable[[], bool]
 class Limits:
     """Deadline, node and memory budgets, stop flag and progress, in one place.
 
-    Planners call :meth:`check` between chunks of compiled work (a chunk lasts
-    a few tens of milliseconds) and get back the status to stop with, if any.
+    Work is counted in nodes: every search charges the nodes it stored
+    (:meth:`charge`) to its limits and to every limits it was made from
+    (:meth:`sub`), so a budget of a part of the work is a number of nodes,
+    never a share of the clock, and a run below its deadline does the same
+    work on any machine. The deadline is only the user's cap; a run that
+    reaches it is :attr:`capped`. Planners call :meth:`check` between
+    chunks of compiled work and get back the status to stop with, if any.
     """
 
     def __init__(
@@ -49,7 +54,13 @@ class Limits:
         self._progress = progress
         self._every = progress_every
         self._last_report = -math.inf
+        self._parent: Limits | None = None
+        self._paced = 0.0
         self.peak_mb = 0.0
+        #: Nodes charged here so far, by this part of the work and its parts.
+        self.spent = 0
+        #: True once the deadline stopped some of the work.
+        self.capped = False
 
     def elapsed(self) -> float:
         return time.monotonic() - self.start
@@ -57,27 +68,85 @@ class Limits:
     def remaining(self) -> float:
         return self.deadline - time.monotonic()
 
-    def sub(self, seconds: float) -> "Limits":
-        """Limits for a part of the work: at most ``seconds`` of what is left."""
-        child = Limits(max(0.0, min(seconds, self.remaining())), self.max_nodes, self.max_mb, self._stop, self._progress, self._every)
-        child._parent = self  # type: ignore[attr-defined]
+    def past_deadline(self) -> bool:
+        """True once the time limit is over."""
+        return time.monotonic() >= self.deadline
+
+    def timed(self) -> bool:
+        """True if the run has a deadline."""
+        return math.isfinite(self.deadline)
+
+    def nodes_left(self) -> int | None:
+        """Nodes this part of the work may still store; None for no node budget."""
+        if self.max_nodes is None:
+            return None
+        return max(0, self.max_nodes - self.spent)
+
+    def sub(self, nodes: int | None = None) -> "Limits":
+        """Limits for a part of the work: at most ``nodes`` of the nodes left (all of them by default).
+
+        The part keeps the deadline, the stop flag and the progress of these
+        limits, and what it charges is charged here too.
+        """
+        left = self.nodes_left()
+        if nodes is not None:
+            nodes = max(0, int(nodes))
+        child = Limits(None, nodes if left is None else left if nodes is None else min(nodes, left), self.max_mb,
+                       self._stop, self._progress, self._every)
+        child.start, child.deadline, child._parent = self.start, self.deadline, self
         return child
 
+    def charge(self, nodes: int) -> None:
+        """Count ``nodes`` of finished work here and in the limits this part was made from."""
+        lim: Limits | None = self
+        while lim is not None:
+            lim.spent += int(nodes)
+            lim = lim._parent
+
+    def note_mb(self, mb: float) -> None:
+        """Keep ``mb`` as the peak memory here and in the limits this part was made from, if it is higher."""
+        lim: Limits | None = self
+        while lim is not None:
+            lim.peak_mb = max(lim.peak_mb, mb)
+            lim = lim._parent
+
+    def mark_capped(self) -> None:
+        """Say that the deadline stopped some of this work (and so of the work it is part of)."""
+        lim: Limits | None = self
+        while lim is not None:
+            lim.capped = True
+            lim = lim._parent
+
     def check(self, nodes: int = 0, mb: float = 0.0) -> Status | None:
-        """The status to stop with now, or None to go on."""
-        self.peak_mb = max(self.peak_mb, mb)
-        parent = getattr(self, "_parent", None)
-        if parent is not None:
-            parent.peak_mb = max(parent.peak_mb, mb)
+        """The status to stop with now, or None to go on; ``nodes``: stored by the search under way."""
+        self.note_mb(mb)
         if self._stop is not None and self._stop():
             return Status.CANCELLED
         if time.monotonic() >= self.deadline:
+            self.mark_capped()
             return Status.TIMEOUT
-        if self.max_nodes is not None and nodes >= self.max_nodes:
+        if self.max_nodes is not None and self.spent + nodes >= self.max_nodes:
             return Status.BUDGET
         if mb >= self.max_mb:
             return Status.BUDGET
         return None
+
+    def pace(self, size: int = 0) -> int:
+        """Expansions for a search's next chunk: 256 to begin with (``size`` 0), then
+        from the last chunk's ``size`` and time, about 20 ms of work.
+
+        Only how often the limits are checked depends on it, never what a
+        search stores or finds (the node budget ends a search at one node).
+        """
+        now = time.perf_counter()
+        dt, self._paced = now - self._paced, now
+        if size == 0:
+            return 256
+        if dt < 0.01:
+            return min(size * 2, 1 << 22)
+        if dt > 0.04:
+            return max(size // 2, 16)
+        return size
 
     def report(
         self, nodes: int, frontier: int, best_h: float | None, phase: str = "", force: bool = False,
@@ -90,6 +159,25 @@ class Limits:
         if force or now - self._last_report >= self._every:
             self._last_report = now
             self._progress(Progress(nodes, frontier, best_h, now - self.start, phase, length))
+
+
+#: Nodes a second of the time limit stands for where a share of the work is
+#: sized and no node budget was given (:func:`work_left`): about what the step
+#: searches charge per second on the machine the shares were measured on.
+NODES_PER_SECOND = 400_000
+
+
+def work_left(limits: Limits) -> int | None:
+    """Nodes the work under ``limits`` may still take, to size its shares by.
+
+    Its node budget if it has one, else the whole time limit counted at
+    NODES_PER_SECOND less what was charged (a number, not a reading of the
+    clock, so the shares are the same on any machine), else None.
+    """
+    left = limits.nodes_left()
+    if left is not None or not limits.timed():
+        return left
+    return max(0, round(NODES_PER_SECOND * (limits.deadline - limits.start)) - limits.spent)
 
 
 def default_max_mb() -> float:

@@ -20,7 +20,6 @@ while enough single tiles of every kind are left (engine/goals.py,
 
 from __future__ import annotations
 
-import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
-from .base import Limits, PlannerError, Result, register
+from .base import Limits, PlannerError, Result, register, work_left
 from .shorten import maybe_shorten
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
@@ -44,8 +43,10 @@ MULTI_MOST = 8
 THRESHOLD = 4
 #: Memory the pairwise-distance rows of MMP/MMPT may take.
 DISTANCE_MB = 64.0
-#: Share of the time left that the orders of one tiling may take.
+#: Share of the nodes left that the orders of one tiling may take since it
+#: last built more of X, and the least it may take.
 TILING_SHARE = 0.4
+TILING_MIN = 400_000
 #: Nodes one step search may store before the next cell or order is tried
 #: (all of them again with four times as many once a round ends), and
 #: the weight on h in its f = g + weight * h. Small steps that give up early
@@ -257,9 +258,7 @@ class Builder:
         hit = self.memo.get(memo_key)
         if hit is not None and (hit[0] != "budget" or hit[3] >= self.step_nodes):
             return hit[0], hit[1], hit[2]
-        sub = limits.sub(limits.remaining())
-        sub.start = limits.start
-        sub.max_nodes = self.step_nodes
+        sub = limits.sub(self.step_nodes)
         # a search told apart by fewer tiles is no longer complete: having
         # seen all its states proves nothing, so the step is searched again
         # in full
@@ -295,7 +294,7 @@ class Builder:
         glues = {c: self.a.kind_glues[k] for c, k in assignment.items()}
         seed = inst.seed.cell if inst.seed else None
         walls = (lambda c: not inst.board.is_open(*c)) if seed else None
-        return BuildingOrders(glues, inst.glue_rules, seed, walls, limits.deadline, pairs=pairs)
+        return BuildingOrders(glues, inst.glue_rules, seed, walls, limits.past_deadline, pairs=pairs)
 
     def build(self, assignment: dict[Cell, int], orders: BuildingOrders, limits: Limits) -> str | None:
         """Moves that build X along some building order of one tiling, or None."""
@@ -305,17 +304,13 @@ class Builder:
         n = len(cells)
         dead: set[int] = set()  # masks of this tiling from which every way on failed
 
-        # one tiling may not take all the time: others may be easier. Its
-        # time runs from the last time it built more of X than before, so a
-        # tiling that keeps growing is not cut short in a short time limit.
-        # Counted in CPU seconds, so a busy machine does not cut a tiling
-        # short that would be built in the same work on an idle one.
+        # one tiling may not take all the work: others may be easier. Its
+        # nodes count from the last time it built more of X than before, so
+        # a tiling that keeps growing is not cut short in a small budget.
         # With one kind of free tile there is no other tiling to turn to.
-        left = limits.remaining()
-        grace = max(1.0, TILING_SHARE * left) if left < float("inf") else 60.0
-        if self.one_tiling:
-            grace = float("inf")
-        until = time.process_time() + grace
+        left = work_left(limits)
+        grace = float("inf") if left is None or self.one_tiling else max(TILING_MIN, TILING_SHARE * left)
+        until = self.stats.nodes + grace
         deepest = 0
         early: list[int] = []  # cells (indices) that failed last, in the order found: built first
 
@@ -326,8 +321,8 @@ class Builder:
             nonlocal until, deepest
             if len(placed) > deepest:
                 deepest = len(placed)
-                until = time.process_time() + grace
-            if time.process_time() > until:
+                until = self.stats.nodes + grace
+            if self.stats.nodes > until:
                 self.stats.capped += 1
                 return None
             if len(placed) == n:
@@ -417,7 +412,7 @@ class Builder:
                 return None
             except Reorder:
                 dead.clear()
-                until = time.process_time() + grace
+                until = self.stats.nodes + grace
 
     def multi_goal(self, placed: list[int], news: list[tuple[int, ...]], goals: list[Gl.Goal]) -> Gl.Goal:
         """A step goal (no seed) reached when S grows at any of the cells ``news``.
@@ -575,15 +570,15 @@ class Builder:
 
         Orders of single tiles come first. With a seed, tilings that only have
         orders in which two tiles join at once wait in a queue that gets a
-        third of the time, so neither kind starves the other.
+        third of the nodes, so neither kind starves the other.
         """
         found_any = False
         queue: deque = deque()
-        spent = [0.0, 0.0]
-        source = iter(drawn_tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.deadline))
+        spent = [0, 0]
+        source = iter(drawn_tilings(inst.target, kinds, counts, inst.glue_rules, fixed, self.preference(), limits.past_deadline))
         exhausted = False
         while not (exhausted and not queue):
-            t0 = time.monotonic()
+            before = self.stats.nodes
             if queue and (exhausted or 2 * spent[1] < spent[0]):
                 waiting = queue.popleft()
                 moves = self.build(waiting, self.orders(waiting, limits, pairs=True), limits)
@@ -602,7 +597,7 @@ class Builder:
                     moves = self.build(assignment, orders, limits)
                 elif self.seed:
                     queue.append(assignment)
-            spent[which] += time.monotonic() - t0
+            spent[which] += self.stats.nodes - before
             if moves is not None:
                 return moves
             status = limits.check(0, self.stats.peak_mb)

@@ -1,41 +1,42 @@
-"""``auto``: a portfolio of planners chosen from the instance, sharing one time limit.
+"""``auto``: a portfolio of planners chosen from the instance, sharing one budget of work.
 
-Which planners run, in which order and with which share of the time depends
+Which planners run, in which order and with which share of the nodes depends
 on what the instance is (measured on the paper's instance sets, see
 bench/results/planners.md): with a fixed seed, DFP solves almost everything
 in milliseconds, and a short GGD run after it catches small cases no
 building order covers; without one, MMPT does best by far. The last
-planner is always a complete search with all the time left, so an instance
-can also be proved infeasible. The first verified plan wins and, time
-permitting, is refined (refine.py: an exact search capped at its length,
+planner is always a complete search with all the work left, so an instance
+can also be proved infeasible. The first verified plan wins and is refined (refine.py: an exact search capped at its length,
 shortening, other planners' plans). With the option ``improve``, the
 refinement goes on until the time limit and reports each shorter plan.
 The result's ``lower_bound`` is the best one its members and the
 refinement proved.
+
+Shares are of nodes (base.work_left: the node budget, or the time limit at
+a fixed number of nodes a second), so the plan is the same on any machine
+as long as the time limit, only a cap, does not cut the run short.
 """
 
 from __future__ import annotations
 
-import math
-import time
-
 from ..geometry import openness
 from ..model import Instance
-from ..sim import verify
-from .base import REGISTRY, Limits, PlannerError, Result, register
+from ..result import Status
+from .base import NODES_PER_SECOND, Limits, Result, register, work_left
+from .members import VARIANTS, budgets, in_turn, run_member, side_by_side
 from .refine import keep_bound, refine
-from .shorten import shorten_budget
+from .shorten import shorten_nodes
 
-#: Seconds assumed for sharing out time when the caller gave no deadline.
-NOMINAL = 60.0
+#: Nodes shared out when the caller gave neither a node budget nor a time limit.
+NOMINAL = 60 * NODES_PER_SECOND
 #: Shortening after a plan is found takes at most this many times the
-#: planning time, and at least SHORTEN_MIN seconds for plans of LONG_PLAN
-#: steps or more, REFINE_MIN seconds for shorter ones (within its share,
-#: whatever the time limit: a longer limit does not make the answer slower).
+#: nodes of planning, and at least SHORTEN_MIN nodes for plans of LONG_PLAN
+#: steps or more, REFINE_MIN nodes for shorter ones (within its share,
+#: whatever the limits: a larger budget does not make the answer slower).
 SHORTEN_FACTOR = 3.0
-SHORTEN_MIN = 0.5
+SHORTEN_MIN = 200_000
 LONG_PLAN = 500
-REFINE_MIN = 2.0
+REFINE_MIN = 800_000
 #: Targets of this many tiles or more count as large for the schedule without a seed.
 LARGE_TARGET = 20
 #: Boards at least this many cells a side, and at least this open
@@ -54,7 +55,7 @@ def all_sticky(instance: Instance) -> bool:
 
 
 def schedule(instance: Instance) -> list[tuple[str, float]]:
-    """``(planner, share of the time left)`` in the order they run; the last one gets the rest."""
+    """``(planner, share of the nodes left)`` in the order they run; the last one gets the rest."""
     seeds = sum(t.fixed for t in instance.tiles)
     single = len(instance.target) == 1
     if single:
@@ -72,7 +73,7 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     # steps that may add any next cell (p2's cave_13_120_5_5 in 8.5 s; none
     # of the six p3 instances the others miss in 60 s). mmpt with such steps
     # has solved p3 instances when time was short; ggd stays last as the
-    # complete search. On small targets mmpt gets 0.3 of the time: the
+    # complete search. On small targets mmpt gets 0.3 of the nodes: the
     # unseen sample's maze_15_80_3_5 needs 4.5 s of it at 20 s. On large
     # open boards mmp with such steps goes first: on the 120-cell caves of
     # p2 and the unseen sample mmpt solved none of four, mmp 3 (the unseen
@@ -97,75 +98,58 @@ def schedule(instance: Instance) -> list[tuple[str, float]]:
     return [("mmpt", 0.18), ("mmp:spares", 0.1), ("mmpt:spares", 0.85), ("mmpt:multi", 0.6), ("ggd", 1.0)]
 
 
-#: Options of the variants a schedule may name as ``planner:variant``.
-VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
+__all__ = ["VARIANTS", "auto", "schedule"]
 
 
 def member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
     """A run of ``planner`` or ``planner:variant`` for the refinement, unshortened; failed if it cannot take the instance."""
-    name, _, variant = label.partition(":")
-    spec = REGISTRY[name]
-    if spec.needs_seed and not any(t.fixed for t in instance.tiles):
-        return Result("failed", reason="needs a seed")
-    try:
-        return spec.fn(instance, limits, {**VARIANTS.get(variant, {}), **options, "shorten": False, "improve": False})
-    except PlannerError as e:
-        return Result("failed", reason=str(e))
+    return run_member(instance, label, limits, {**options, "shorten": False, "improve": False})
 
 
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
 def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     plan = schedule(instance)
-    tried = []
-    nodes = 0
-    peak = 0.0
-    last = "timeout"
-    bound = None  # the best lower bound a member proved
-    for k, (name, share) in enumerate(plan):
-        left = limits.remaining()
-        if left <= 0:
-            break
-        final = k == len(plan) - 1
-        budget = left if final else share * (left if math.isfinite(left) else NOMINAL)
-        sub = limits.sub(budget)
-        sub.start = limits.start
-        t0 = time.perf_counter()
-        label = name
-        name, _, variant = name.partition(":")
-        try:
-            result = REGISTRY[name].fn(instance, sub, {**VARIANTS.get(variant, {}), **options})
-        except PlannerError:
-            continue
-        seconds = time.perf_counter() - t0
-        nodes += result.nodes
-        peak = max(peak, result.peak_mb, sub.peak_mb)
-        tried.append({"planner": label, "status": result.status, "seconds": round(seconds, 3)})
-        if result.lower_bound is not None and (bound is None or result.lower_bound > bound):
-            bound = result.lower_bound
-        if result.status == "solved" and verify(instance, result.moves):
-            out = Result("solved", moves=result.moves, nodes=nodes, peak_mb=peak,
-                         extra={"used": name, "tried": tried}, lower_bound=result.lower_bound)
-            keep_bound(out, bound)
-            improve = bool(options.get("improve"))
-            if options.get("shorten", True) or improve:
-                # shortening may not turn a fast answer into a slow one: it
-                # gets a few times the planning time (at least SHORTEN_MIN
-                # or REFINE_MIN seconds); long plans get no other planner's
-                # plans
-                long = len(out.moves) >= LONG_PLAN
-                cap = max(SHORTEN_MIN if long else REFINE_MIN, SHORTEN_FACTOR * limits.elapsed())
-                budget = shorten_budget(limits, cap=cap)
-                if budget >= 0.05 or improve:
-                    refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), label,
-                           budget, improve=improve, others=not long)
-                else:
-                    out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
-            return out
-        if result.status == "infeasible":
-            return Result("infeasible", nodes=nodes, peak_mb=peak, reason=result.reason,
-                          extra={"used": name, "tried": tried})
-        if result.status == "cancelled":
-            return Result("cancelled", nodes=nodes, peak_mb=peak, extra={"tried": tried})
-        last = result.status
-    status = limits.check(0, peak) or ("timeout" if last in ("timeout", "failed") else last)
-    return Result(status, nodes=nodes, peak_mb=peak, extra={"tried": tried}, lower_bound=bound)
+    labels = [label for label, _ in plan]
+    budgeted = limits.nodes_left() is not None
+    total = work_left(limits)
+    total = NOMINAL if total is None else total
+    nodes = budgets(plan, total, budgeted)
+    workers = max(1, int(options.get("workers", 1)))
+    if workers > 1 and len(plan) > 1:
+        runs, beside = side_by_side(instance, labels, nodes, limits, options, workers)
+    else:
+        runs, beside = in_turn(instance, labels, nodes, limits, options), 0
+    tried = [r.row() for r in runs]
+    extra = {"tried": tried, "workers": workers}
+    if beside:
+        extra["nodes_beside"] = beside  # work of members stopped or too late: not in nodes
+    peak = max((r.result.peak_mb for r in runs), default=0.0)
+    bounds = [r.result.lower_bound for r in runs if r.result.lower_bound is not None]
+    bound = max(bounds, default=None)  # the best lower bound a member proved
+    last = runs[-1] if runs else None
+    if last is not None and last.result.status == Status.SOLVED:
+        planning = limits.spent
+        out = Result("solved", moves=last.result.moves, nodes=planning, peak_mb=peak,
+                     extra={"used": last.label.partition(":")[0], **extra}, lower_bound=last.result.lower_bound)
+        keep_bound(out, bound)
+        improve = bool(options.get("improve"))
+        if options.get("shorten", True) or improve:
+            # shortening may not turn a fast answer into a slow one: it
+            # gets a few times the nodes of planning (at least SHORTEN_MIN
+            # or REFINE_MIN); long plans get no other planner's plans
+            long = len(out.moves) >= LONG_PLAN
+            cap = max(SHORTEN_MIN if long else REFINE_MIN, round(SHORTEN_FACTOR * planning))
+            budget = shorten_nodes(limits, total, cap=cap)
+            if budget > 0 or improve:
+                refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), last.label,
+                       budget, improve=improve, others=not long)
+            else:
+                out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
+        out.nodes = limits.spent
+        return out
+    if last is not None and last.result.status in (Status.INFEASIBLE, Status.CANCELLED):
+        return Result(last.result.status, nodes=limits.spent, peak_mb=peak, reason=last.result.reason,
+                      extra={"used": last.label.partition(":")[0], **extra})
+    end = last.result.status if last is not None else Status.TIMEOUT
+    status = limits.check(0, peak) or (Status.TIMEOUT if end in (Status.TIMEOUT, Status.FAILED) else end)
+    return Result(status, nodes=limits.spent, peak_mb=peak, extra=extra, lower_bound=bound)

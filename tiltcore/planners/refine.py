@@ -17,10 +17,10 @@ shortest:
    incremental variants, RRT), each plan is shortened in turn, and the
    shortest of all is kept.
 
-That is what ``auto`` does within the seconds it gives refinement
-(portfolio.py). With ``improve`` it goes on until the time limit: the
+That is what ``auto`` does within the nodes it gives refinement
+(portfolio.py). With ``improve`` it goes on until its limits end: the
 window searches get more nodes whenever a round finds nothing, and exact
-searches of twice the length of the one before (the last one all that is
+searches of twice the nodes of the one before (the last one all that is
 left) follow each round; every shorter plan is sent as a progress report
 of phase ``improve`` with its ``length``.
 """
@@ -38,19 +38,19 @@ from .shorten import Shortener
 #: Plans longer than this get no exact search from the start: on the
 #: instances where plans are that long, A* on h_GD does not finish in time.
 EXACT_MAX = 300
-#: Seconds of the first exact search; an improving run doubles them each round.
-EXACT_FIRST = 0.5
+#: Nodes of the first exact search; an improving run doubles them each round.
+EXACT_FIRST = 1_000_000
 #: Weights on h of the weighted A* searches from the start that follow the
-#: first exact one, and the seconds each may take: each finds a plan near
+#: first exact one, and the nodes each may store: each finds a plan near
 #: the shortest long before A* would, and caps the next search lower.
 WEIGHTS = (3.0, 1.5)
-WEIGHTED_SECONDS = 0.5
+WEIGHTED_NODES = 1_000_000
 #: Planners (as the schedule names them) whose plans are shortened besides
 #: the first one (of at most EXACT_MAX steps), in this order, and the
-#: seconds each may plan. On p1, greedy search's plans shorten best most
+#: nodes each may take. On p1, greedy search's plans shorten best most
 #: often, the incremental variants' cost least to shorten, RRT's most.
 ALTERNATIVES = ("ggd", "mmpt:multi", "mmp", "rrt")
-ALTERNATIVE_SECONDS = 0.5
+ALTERNATIVE_NODES = 200_000
 #: An improving run multiplies the window searches' node budget by this
 #: whenever a round finds nothing, up to WINDOW_NODES_MAX.
 WIDEN = 4
@@ -82,7 +82,7 @@ class Refiner:
         return len(self.result.moves)
 
     def done(self, limits: Limits) -> bool:
-        """True when time is up or the plan is proved shortest."""
+        """True when the limits are used up or the plan is proved shortest."""
         return limits.check() is not None or self.sh.optimal(self.result.moves)
 
     def offer(self, moves: str) -> bool:
@@ -108,24 +108,24 @@ class Refiner:
             moves = shorter
         return moves
 
-    def exact(self, seconds: float, limits: Limits) -> None:
-        """An exact search from the start for ``seconds`` if the plan is short enough."""
+    def exact(self, nodes: int | None, limits: Limits) -> None:
+        """An exact search from the start of ``nodes`` nodes (all there are: None) if the plan is short enough."""
         if self.length <= EXACT_MAX and not self.done(limits):
-            self.offer(self.sh.from_start(self.result.moves, limits.sub(seconds)))
+            self.offer(self.sh.from_start(self.result.moves, limits.sub(nodes)))
 
     def weighted(self, limits: Limits) -> None:
         """The weighted A* searches from the start (WEIGHTS) if the plan is short enough."""
         for w in WEIGHTS:
             if self.length > EXACT_MAX or self.done(limits):
                 return
-            self.offer(self.sh.from_start(self.result.moves, limits.sub(WEIGHTED_SECONDS), weight=w))
+            self.offer(self.sh.from_start(self.result.moves, limits.sub(WEIGHTED_NODES), weight=w))
 
     def alternatives(self, run: RunFn, skip: str, limits: Limits) -> None:
         """Plans of the ALTERNATIVES (but ``skip``), each shortened, the shortest kept."""
         for name in ALTERNATIVES:
             if name == skip or self.length > EXACT_MAX or self.done(limits):
                 continue
-            other = run(name, limits.sub(ALTERNATIVE_SECONDS))
+            other = run(name, limits.sub(ALTERNATIVE_NODES))
             if other.status == "solved" and other.moves and verify(self.instance, other.moves):
                 self.sh.raise_bound(other.lower_bound)
                 self.offer(self.polish(other.moves, limits))
@@ -134,16 +134,16 @@ class Refiner:
         """Record the lower bound and the figures of the refinement in the result."""
         keep_bound(self.result, self.sh.lower_bound)
         self.result.extra["length_after"] = self.length
-        self.result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)
+        self.result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)  # report
         if self.report:
             self.result.extra["improvements"] = self.found
 
 
 def refine(
-    instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: float, improve: bool = False,
-    others: bool = True,
+    instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: int | None,
+    improve: bool = False, others: bool = True,
 ) -> None:
-    """Shorten a solved ``result`` in place (module docstring, steps 1-4) for at most ``budget`` seconds.
+    """Shorten a solved ``result`` in place (module docstring, steps 1-4) within ``budget`` nodes (None: no cap).
 
     ``run`` plans with another planner, ``used`` names the one that made the
     plan; ``others`` False leaves out step 4. With ``improve``, the steps go
@@ -154,16 +154,15 @@ def refine(
     """
     if result.status != "solved" or not result.moves:
         return
-    t0 = time.perf_counter()
+    t0 = time.perf_counter()  # report
     ref = Refiner(instance, result, limits, report=improve)
-    sub = limits.sub(limits.remaining() if improve else budget)
-    sub.max_nodes = None
+    sub = limits.sub(None if improve else budget)
     ref.exact(EXACT_FIRST, sub)
     ref.weighted(sub)
     ref.offer(ref.polish(result.moves, sub))
     if others:
         ref.alternatives(run, used, sub)
-    seconds = EXACT_FIRST
+    nodes = EXACT_FIRST
     stuck = False  # the widest windows found nothing: only exact searches are left
     while improve and not ref.done(sub):
         if stuck and ref.length > EXACT_MAX:
@@ -174,10 +173,11 @@ def refine(
             if ref.length == before:
                 stuck = ref.sh.window_nodes >= WINDOW_NODES_MAX
                 ref.sh.window_nodes = min(WIDEN * ref.sh.window_nodes, WINDOW_NODES_MAX)
-        seconds *= 2
-        if 2 * seconds > sub.remaining():
-            seconds = sub.remaining()  # the next one would not fit: this one takes all
-        ref.exact(seconds, sub)
+        nodes = None if nodes is None else 2 * nodes
+        left = sub.nodes_left()
+        if nodes is not None and left is not None and 2 * nodes > left:
+            nodes = None  # the next one would not fit: this one takes all
+        ref.exact(nodes, sub)
         if ref.sh.exact_status == "budget":
             break  # out of memory: a longer search would get no further
     ref.finish(t0)

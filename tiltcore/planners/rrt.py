@@ -209,8 +209,10 @@ class RRT:
         return self._result("solved", limits)
 
     def _result(self, status: str, limits: Limits) -> Result:
+        """The result, the tree's nodes charged as the run's work."""
         mb = self.megabytes()
-        limits.check(self.tree.size, mb)
+        limits.note_mb(mb)
+        limits.charge(self.tree.size)
         return Result(
             status, moves=self.solution or "", nodes=self.tree.size, peak_mb=max(mb, limits.peak_mb),
             extra={"iterations": self.iterations, "tree": self.tree.size},

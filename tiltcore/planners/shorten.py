@@ -24,7 +24,6 @@ returns a plan that does not end assembled when the input did.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import TYPE_CHECKING
 
@@ -36,7 +35,7 @@ from ..engine.kernels import replay_states
 from ..engine.search import Search, make_problem, make_work, new_caches
 from ..model import DIRECTIONS, Instance
 from ..sim import verify
-from .base import Limits
+from .base import Limits, work_left
 from .bounds import h_gd, search_bound
 
 if TYPE_CHECKING:
@@ -128,9 +127,7 @@ class Shortener:
 
     def _run(self, search: Search, start: np.ndarray, goal: Gl.Goal, limits: Limits) -> str | None:
         search.reset(start, goal)
-        sub = limits.sub(limits.remaining())
-        sub.max_nodes = self.window_nodes
-        out = search.run(sub)
+        out = search.run(limits.sub(self.window_nodes))
         self.searches += 1
         if out.status == "solved" and len(out.moves) < goal.fcap:
             return out.moves
@@ -151,9 +148,7 @@ class Shortener:
                         weight=weight)
         goal = Gl.Goal(*Gl.empty_goal(Gl.GD, self.a.dtype))._replace(fcap=len(moves))
         search.reset(self.states("")[0][0], goal)
-        sub = limits.sub(limits.remaining())
-        sub.max_nodes = None
-        out = search.run(sub)
+        out = search.run(limits)
         self.searches += 1
         self.exact_status = out.status
         self.raise_bound(search_bound(search, out))
@@ -223,40 +218,44 @@ def shorten(instance: Instance, moves: str, limits: Limits) -> str:
 
 def maybe_shorten(
     instance: Instance, result: "Result", limits: Limits, options: dict, default: bool = False, share: float = 0.25,
-    cap: float | None = None,
+    cap: int | None = None,
 ) -> None:
     """Shorten a solved result in place when ``options["shorten"]`` (else ``default``) asks for it.
 
-    Takes at most ``share`` of the run's time limit (everything left when
-    there is none) and at most ``cap`` seconds, never past the deadline, and
-    records ``length_before`` and ``length_after`` in ``result.extra``. A
-    rewrite that would not verify is dropped (it never should).
+    Takes at most ``share`` of the run's work (base.work_left at its start;
+    everything left when it has neither a node budget nor a deadline) and at
+    most ``cap`` nodes, and records ``length_before`` and ``length_after``
+    in ``result.extra``. A rewrite that would not verify is dropped (it
+    never should).
     """
     want = options.get("shorten")
     if want is None:
         want = default
     if not want or result.status != "solved" or not result.moves:
         return
-    budget = shorten_budget(limits, share, cap)
+    whole = work_left(limits)
+    budget = shorten_nodes(limits, None if whole is None else whole + limits.spent, share, cap)
     before = len(result.moves)
     result.extra["length_before"] = before
     result.extra["length_after"] = before
-    if budget < 0.05:
+    if budget is not None and budget <= 0:
         return
-    t0 = time.perf_counter()
-    sub = limits.sub(budget)
-    sub.max_nodes = None
-    moves = shorten(instance, result.moves, sub)
+    t0 = time.perf_counter()  # report
+    moves = shorten(instance, result.moves, limits.sub(budget))
     if len(moves) < before and verify(instance, moves):
         result.moves = moves
         result.extra["length_after"] = len(moves)
-    result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)
+    result.extra["shorten_seconds"] = round(time.perf_counter() - t0, 3)  # report
 
 
-def shorten_budget(limits: Limits, share: float = 0.25, cap: float | None = None) -> float:
-    """Seconds shortening may take: ``share`` of the time limit (at least 0.5 s, never past
-    the deadline; everything left without one), at most ``cap``."""
-    left = limits.remaining()
-    total = limits.deadline - limits.start
-    budget = left if not math.isfinite(total) else min(left - 0.02 * total, max(0.5, share * total))
-    return budget if cap is None else min(budget, cap)
+#: The fewest nodes a shortening is given when the work is sized at all.
+SHORTEN_FLOOR = 200_000
+
+
+def shorten_nodes(limits: Limits, total: int | None, share: float = 0.25, cap: int | None = None) -> int | None:
+    """Nodes shortening may take: ``share`` of the run's ``total`` work (at least SHORTEN_FLOOR,
+    never more than is left), at most ``cap``; None (no cap but the deadline) without either."""
+    if total is None:
+        return cap
+    budget = min(total - limits.spent, max(SHORTEN_FLOOR, round(share * total)))
+    return max(0, budget if cap is None else min(budget, cap))
