@@ -140,7 +140,7 @@ class JobCreate(Strict):
         description="solve from this configuration: start positions `[x, y]` per tile in the board's tile order "
         "(default: the board's own); frames and solution then start there",
     )
-    max_nodes: int | None = Field(None, strict=True, gt=0, le=MAX_ID, description="stop with a budget failure after storing this many nodes")
+    max_nodes: int | None = Field(None, strict=True, gt=0, le=MAX_ID, description="work in stored nodes: below the time limit the same plan on any machine; a budget failure past it")
 
 
 class Progress(BaseModel):
@@ -162,6 +162,8 @@ class ResultSummary(BaseModel):
     verified: bool
     reason: str | None = None
     lower_bound: int | None = Field(None, description="no plan is shorter than this many steps (null: none known)")
+    capped: bool | None = Field(None, description="the time limit stopped some of the work: only then may another "
+                                "machine or load give another answer")
 
 
 class Job(BaseModel):

@@ -267,6 +267,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
 # -- solve ---------------------------------------------------------------------------
 
 
+def solve_timeout(timeout: float | None, nodes: int | None) -> float | None:
+    """The cap of ``tilt solve``: as given, else 10 s, else none when a node budget alone bounds the work."""
+    if timeout is not None:
+        return timeout
+    return None if nodes is not None else 10.0
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from . import planners
     from .progress import ProgressLine
@@ -279,6 +286,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
         options["shorten"] = args.shorten
     if args.improve:
         options["improve"] = True
+    if args.workers is not None:
+        if args.workers < 1:
+            raise CliError("--workers: must be at least 1")
+        options["workers"] = args.workers
+    if args.planner == "auto":
+        options.setdefault("workers", len(os.sched_getaffinity(0)))
     if args.planner in planners.names():
         # compile or load the kernels before the planner's clock starts
         from .warm import warm
@@ -289,7 +302,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     line = ProgressLine(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     try:
         result = planners.solve(
-            inst, args.planner, timeout=args.timeout, max_nodes=args.max_nodes, max_mb=args.max_mb,
+            inst, args.planner, timeout=solve_timeout(args.timeout, args.max_nodes), max_nodes=args.max_nodes,
+            max_mb=args.max_mb,
             progress=line, options=options,
         )
     except planners.PlannerError as e:
@@ -403,11 +417,14 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="plan moves that assemble the target")
     s.add_argument("file")
     s.add_argument("--planner", default=DEFAULT_PLANNER, help=f"one of {', '.join(names())} (default {DEFAULT_PLANNER})")
-    s.add_argument("--timeout", type=float, default=10.0, help="seconds (default 10)")
-    s.add_argument("--max-nodes", type=int, help="stop with status budget after this many stored nodes")
+    s.add_argument("--timeout", type=float, help="seconds at most, a cap (default 10; none with --nodes alone)")
+    s.add_argument("--nodes", "--max-nodes", dest="max_nodes", type=int,
+                   help="work in stored nodes: below the timeout the same plan on any machine (status budget past it)")
     s.add_argument("--max-mb", type=float, help="stop with status budget before the search uses this much memory")
     s.add_argument("--options", help="planner options as a JSON object")
     s.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None, help="shorten the plan afterwards")
+    s.add_argument("--workers", type=int, metavar="N",
+                   help="auto: run the portfolio's members on N processes (default: every core); same plan, sooner")
     s.add_argument("--improve", action="store_true",
                    help="auto: keep shortening the plan until the time limit, reporting each shorter plan")
     s.add_argument("--json", action="store_true", help="print the result as one JSON object")

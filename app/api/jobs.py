@@ -23,7 +23,7 @@ from .deps import MAX_ID, Creator, Context, Ctx, JobId, Limit, Offset, answers, 
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
-_SUMMARY_KEYS = ("status", "length", "seconds", "nodes", "peak_mb", "verified", "reason", "lower_bound")
+_SUMMARY_KEYS = ("status", "length", "seconds", "nodes", "peak_mb", "verified", "reason", "lower_bound", "capped")
 #: Seconds a cancel request waits for the job to stop before answering 202.
 CANCEL_WAIT = 2.0
 #: Seconds between two looks at a job while streaming its events.

@@ -1,0 +1,88 @@
+"""Work counted in nodes: the same plan at any speed, with any number of workers; time only a cap."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tiltcore import formats, planners
+from tiltcore.planners.base import NODES_PER_SECOND, Limits
+from tiltcore.planners.members import budgets
+
+TILT = str(Path(sys.executable).parent / "tilt")
+P1 = "p1/maze_4_20_1_3_notfixed_1.json"
+#: A p3 instance whose first member, mmpt, does not answer in its share; mmp with spare tiles,
+#: the second, does (with about 550,000 nodes), so members run side by side with two workers.
+LATER = "p3/cave_20_160_10_3_notfixed_1.json"
+LATER_NODES = 8_000_000
+
+
+def test_limits_charge_the_work_of_their_parts() -> None:
+    top = Limits(max_nodes=1_000)
+    part = top.sub(300)
+    assert part.nodes_left() == 300
+    part.charge(250)
+    assert (top.spent, top.nodes_left()) == (250, 750)
+    assert top.sub(5_000).nodes_left() == 750
+    assert Limits().sub(40).nodes_left() == 40 and Limits().sub().nodes_left() is None
+
+
+def test_members_get_shares_of_what_those_before_them_leave() -> None:
+    plan = [("mmpt", 0.5), ("mmp", 0.5), ("ggd", 1.0)]
+    assert budgets(plan, 1_000, budgeted=True) == [500, 250, 250]
+    assert budgets(plan, 1_000, budgeted=False) == [500, 250, None]
+
+
+def test_capped_says_when_the_time_limit_cut_the_run(instances_dir) -> None:
+    inst = formats.load(instances_dir / P1)
+    budget = planners.solve(inst, "bfs", timeout=None, max_nodes=2_000)
+    assert (budget.status, budget.capped) == ("budget", False) and budget.nodes >= 2_000
+    timed = planners.solve(inst, "bfs", timeout=0.3)
+    assert (timed.status, timed.capped) == ("timeout", True)
+
+
+def slow_progress(_) -> None:
+    """A progress callback that makes the run take longer, as on a busy machine."""
+    time.sleep(0.05)
+
+
+def test_auto_plans_alike_by_its_time_limit_or_by_nodes_and_at_any_speed(instances_dir) -> None:
+    inst = formats.load(instances_dir / P1)
+    timed = planners.solve(inst, "auto", timeout=30)
+    assert timed.status == "solved" and not timed.capped
+    by_nodes = planners.solve(inst, "auto", timeout=None, max_nodes=30 * NODES_PER_SECOND)
+    slowed = planners.solve(inst, "auto", timeout=30, progress=slow_progress)
+    for other in (by_nodes, slowed):
+        assert not other.capped
+        assert (other.moves, other.nodes) == (timed.moves, timed.nodes)
+
+
+def test_workers_give_the_plan_of_one_worker(instances_dir) -> None:
+    inst = formats.load(instances_dir / LATER)
+    runs = [planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": w, "shorten": False})
+            for w in (1, 2)]
+    one, two = runs
+    assert one.status == two.status == "solved" and not one.capped and not two.capped
+    assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt", "mmp:spares"]
+    assert (two.moves, two.nodes) == (one.moves, one.nodes)
+    assert two.extra["tried"] == [{**r, "seconds": t["seconds"]} for r, t in zip(one.extra["tried"], two.extra["tried"])]
+
+
+def test_tilt_solve_with_a_node_budget_alone_is_reproducible(instances_dir) -> None:
+    cmd = [TILT, "solve", str(instances_dir / P1), "--planner", "ggd", "--nodes",
+           "50000", "--json", "--quiet"]
+    outs = [json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout) for _ in range(2)]
+    for out in outs:
+        assert out["capped"] is False and out["nodes"] <= 50_000
+    assert outs[0]["moves"] == outs[1]["moves"] and outs[0]["nodes"] == outs[1]["nodes"]
+
+
+def test_tilt_solve_refuses_no_workers(instances_dir) -> None:
+    cmd = [TILT, "solve", str(instances_dir / P1), "--workers", "0"]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode != 0 and "--workers" in out.stderr
