@@ -1,0 +1,118 @@
+"""auto with one and with more workers, alone and beside busy processes: the same plans, sooner.
+
+Every run is a `tilt solve --planner auto --json` process, as a user runs
+it; each solved plan is replayed by the simulator. Rows (status, moves'
+digest, nodes, capped, wall seconds, the load) go to
+bench/results/workers_<set>.jsonl, a summary to workers_<set>.md:
+answered shares, whether every plan was the same in each configuration,
+and the median wall time of more workers against one over the instances
+one worker takes more than 3 s for.
+
+    .venv/bin/python bench/workers.py --set p3 --timeout 60 [--workers 1 2] [--busy 2] [--limit N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tiltcore import formats
+from tiltcore.sim import verify
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results"
+
+
+def solve(path: Path, timeout: float, workers: int) -> dict:
+    tilt = Path(sys.executable).parent / "tilt"
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(tilt), "solve", str(path), "--planner", "auto", "--timeout", str(timeout), "--json",
+                           "--quiet", "--workers", str(workers)], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    try:
+        r = json.loads(proc.stdout)
+    except json.JSONDecodeError:
+        r = {"status": "error", "reason": (proc.stderr or proc.stdout).strip()[-300:]}
+    moves = r.get("moves") or ""
+    return {
+        "instance": path.stem, "workers": workers, "status": r.get("status"), "length": r.get("length"),
+        "moves_sha": hashlib.sha256(moves.encode()).hexdigest()[:16] if moves else None,
+        "replayed": bool(moves) and verify(formats.load(path), moves), "nodes": r.get("nodes"),
+        "capped": r.get("capped"), "seconds": r.get("seconds"), "wall_s": round(wall, 2),
+        "used": (r.get("extra") or {}).get("used"), "load": round(os.getloadavg()[0], 2),
+    }
+
+
+def busy(count: int) -> list[subprocess.Popen]:
+    """``count`` processes that keep a core each busy."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+
+
+def summary(rows: list[dict], timeout: float) -> str:
+    configs = sorted({(r["workers"], r["busy"]) for r in rows})
+    by = {(r["instance"], r["workers"], r["busy"]): r for r in rows}
+    names = sorted({r["instance"] for r in rows})
+    lines = [f"# auto with workers, {len(names)} instances at {timeout:g} s", "",
+             "| workers | busy processes | answered | capped | median wall s (answered) |", "|---|---|---|---|---|"]
+    for w, b in configs:
+        got = [by[(n, w, b)] for n in names if (n, w, b) in by]
+        ok = [r for r in got if r["status"] == "solved" and r["replayed"]]
+        med = statistics.median(r["wall_s"] for r in ok) if ok else None
+        lines.append(f"| {w} | {b} | {len(ok)}/{len(got)} | {sum(bool(r['capped']) for r in got)} | {med} |")
+    base = configs[0]
+    lines += ["", f"Against {base[0]} worker(s) with {base[1]} busy processes:", ""]
+    for w, b in configs[1:]:
+        both = [n for n in names if (n, *base) in by and (n, w, b) in by]
+        same = [n for n in both if by[(n, *base)]["moves_sha"] == by[(n, w, b)]["moves_sha"]]
+        uncapped = [n for n in both if not by[(n, *base)]["capped"] and not by[(n, w, b)]["capped"]]
+        same_uncapped = [n for n in uncapped if n in same]
+        slow = [n for n in both if by[(n, *base)]["status"] == "solved" and by[(n, *base)]["wall_s"] > 3
+                and by[(n, w, b)]["status"] == "solved"]
+        ratio = statistics.median(by[(n, w, b)]["wall_s"] / by[(n, *base)]["wall_s"] for n in slow) if slow else None
+        lines.append(f"- {w} worker(s), {b} busy: the same plan on {len(same)} of {len(both)} instances "
+                     f"({len(same_uncapped)} of the {len(uncapped)} neither run was capped on); median wall time "
+                     f"{'-' if ratio is None else f'{ratio:.2f}'}x over the {len(slow)} that one worker takes over 3 s")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", default="p3")
+    ap.add_argument("--timeout", type=float, default=60.0)
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--busy", type=int, default=0, help="also run one worker beside this many busy processes")
+    ap.add_argument("--limit", type=int)
+    args = ap.parse_args()
+    files = sorted(p for p in (ROOT / "bench" / "instances" / args.set).glob("*.json") if p.name != "manifest.json")
+    files = files[: args.limit] if args.limit else files
+    out = RESULTS / f"workers_{args.set}.jsonl"
+    rows = []
+    configs = [(w, 0) for w in args.workers] + ([(1, args.busy)] if args.busy else [])
+    with out.open("w") as f:
+        for workers, load in configs:
+            hogs = busy(load)
+            try:
+                for path in files:
+                    row = {**solve(path, args.timeout, workers), "busy": load, "timeout": args.timeout}
+                    rows.append(row)
+                    f.write(json.dumps(row) + "\n")
+                    f.flush()
+                    print(f"{path.stem:34} w{workers} b{load} {row['status']:9} {row['length'] or 0:6} "
+                          f"{row['nodes'] or 0:>10} nodes {row['wall_s']:6.1f} s capped={row['capped']}", flush=True)
+            finally:
+                for h in hogs:
+                    h.kill()
+    text = summary(rows, args.timeout)
+    out.with_suffix(".md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
