@@ -86,3 +86,14 @@ def test_tilt_solve_refuses_no_workers(instances_dir) -> None:
     cmd = [TILT, "solve", str(instances_dir / P1), "--workers", "0"]
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode != 0 and "--workers" in out.stderr
+
+
+def test_a_dask_cluster_gives_the_plan_of_one_worker(instances_dir) -> None:
+    inst = formats.load(instances_dir / LATER)
+    options = {"shorten": False}
+    local = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options=options)
+    remote = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES,
+                            options={**options, "dask": "local", "workers": 2})
+    assert remote.status == "solved" and remote.extra.get("dask") and not remote.capped
+    assert (remote.moves, remote.nodes) == (local.moves, local.nodes)
+    assert [r["nodes"] for r in remote.extra["tried"]] == [r["nodes"] for r in local.extra["tried"]]

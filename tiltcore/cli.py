@@ -292,6 +292,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         options["workers"] = args.workers
     if args.planner == "auto":
         options.setdefault("workers", len(os.sched_getaffinity(0)))
+        if args.dask:
+            options["dask"] = args.dask
     if args.planner in planners.names():
         # compile or load the kernels before the planner's clock starts
         from .warm import warm
@@ -425,6 +427,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None, help="shorten the plan afterwards")
     s.add_argument("--workers", type=int, metavar="N",
                    help="auto: run the portfolio's members on N processes (default: every core); same plan, sooner")
+    s.add_argument("--dask", metavar="ADDRESS",
+                   help="auto: run the portfolio's members on the Dask scheduler at ADDRESS ('local': a LocalCluster "
+                        "of --workers workers); same plan")
     s.add_argument("--improve", action="store_true",
                    help="auto: keep shortening the plan until the time limit, reporting each shorter plan")
     s.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -15,7 +15,10 @@ import multiprocessing
 import os
 import resource
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Protocol
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_any
 
@@ -30,6 +33,8 @@ VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
 STOP_GRACE = 2.0
 #: Seconds between two looks at the member processes.
 POLL = 0.05
+#: The time limit of a member run on a pool when the solve has none (a pool run needs one).
+NO_DEADLINE = 7 * 24 * 3600.0
 
 
 @dataclass
@@ -69,6 +74,27 @@ def budgets(plan: list[tuple[str, float]], total: int, budgeted: bool) -> list[i
     return out
 
 
+def member_options(options: dict) -> dict:
+    """The solve's options as its members take them: without those that say where the members run."""
+    return {k: v for k, v in options.items() if k not in ("dask", "workers")}
+
+
+@contextmanager
+def cluster_pool(address: str, max_mb: float, workers: int = 2) -> Iterator:
+    """A pool of runs on the Dask scheduler at ``address`` (``local``: a LocalCluster of ``workers``)."""
+    from ..runs.cluster import DaskPool, connect
+
+    client, cluster = connect(address, workers)
+    pool = DaskPool(client, max_mb=max_mb)
+    try:
+        yield pool
+    finally:
+        pool.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
     """``planner`` or ``planner:variant`` under ``limits``; failed if it cannot take the instance."""
     name, _, variant = label.partition(":")
@@ -100,45 +126,42 @@ def in_turn(instance: Instance, plan: list[str], nodes: list[int | None], limits
 
 
 def side_by_side(
-    instance: Instance, plan: list[str], nodes: list[int | None], limits: Limits, options: dict, workers: int,
+    instance: Instance, plan: list[str], nodes: list[int | None], limits: Limits, runner: "Runner",
 ) -> tuple[list[Run], int]:
-    """The members on up to ``workers`` processes at once: the runs :func:`in_turn` would make, in order,
-    and the nodes of the runs beside them that were stopped or came too late to count."""
-    ctx = multiprocessing.get_context("fork")
+    """The members on ``runner`` (forked processes, or a cluster), as many at once as it has room for:
+    the runs :func:`in_turn` would make, in order, and the nodes of the runs beside them that were
+    stopped or came too late to count."""
     done: dict[int, Run] = {}
-    running: dict[int, tuple] = {}
     wasted = 0
     first = len(plan)  # the earliest member with a verdict so far
     nxt = 0
     try:
         while True:
-            while len(running) < workers and nxt < min(first, len(plan)) and limits.check() is None:
-                running[nxt] = _start(ctx, instance, plan[nxt], nodes[nxt], limits, options, workers)
+            while runner.room() > 0 and nxt < min(first, len(plan)) and limits.check() is None:
+                runner.start(nxt, plan[nxt], nodes[nxt], limits.remaining() if limits.timed() else None)
                 nxt += 1
             if all(k in done for k in range(min(first, nxt))) and (first < len(plan) or nxt == len(plan)):
                 break
-            if not running:
+            if not runner.running:
                 break  # a limit ended the run
             if limits.check() is not None:  # the deadline or a cancel: what runs now ends with it
-                for k in list(running):
-                    done[k] = _stop(running.pop(k), plan[k])
+                for k in list(runner.running):
+                    done[k] = runner.stop(k)
                 continue
-            ready = wait_any([r[1] for r in running.values()], timeout=POLL)
-            for k in [k for k, r in running.items() if r[1] in ready]:
-                run = _finish(running.pop(k), plan[k])
+            for k, run in runner.wait(POLL):
                 if k > first:
                     wasted += run.nodes
                     continue
                 done[k] = run
                 if run.verdict() or run.result.status == Status.CANCELLED:
                     first = k
-                    for j in [j for j in running if j > k]:
-                        wasted += _stop(running.pop(j), plan[j]).nodes
-            limits.report(limits.spent + sum(r.nodes for r in done.values()), len(running), None,
-                          "members: " + ", ".join(plan[k] for k in sorted(running)))
+                    for j in [j for j in runner.running if j > k]:
+                        wasted += runner.stop(j).nodes
+            limits.report(limits.spent + sum(r.nodes for r in done.values()), len(runner.running), None,
+                          "members: " + ", ".join(plan[k] for k in sorted(runner.running)))
     finally:
-        for k in list(running):
-            _stop(running.pop(k), plan[k])
+        for k in list(runner.running):
+            runner.stop(k)
     runs = [done[k] for k in sorted(done) if k <= first]
     for run in runs:  # charged as in_turn's would be
         limits.charge(run.nodes)
@@ -147,42 +170,119 @@ def side_by_side(
     return runs, wasted + sum(r.nodes for k, r in done.items() if k > first)
 
 
-def _start(ctx, instance: Instance, label: str, nodes: int | None, limits: Limits, options: dict, workers: int):
-    here, there = ctx.Pipe()
-    timeout = limits.remaining() if limits.timed() else None
-    proc = ctx.Process(target=_member_main, args=(there, instance, label, nodes, timeout, limits.max_mb / workers,
-                                                  options, workers), daemon=True)
-    proc.start()
-    there.close()
-    return proc, here, time.perf_counter()  # report
+class Runner(Protocol):
+    """Where :func:`side_by_side` runs members: ``running`` maps member index to label."""
+
+    running: dict[int, str]
+
+    def room(self) -> int:
+        """How many more members may start now."""
+
+    def start(self, k: int, label: str, nodes: int | None, timeout: float | None) -> None:
+        """Start member ``k`` with its node budget and the time that is left."""
+
+    def wait(self, timeout: float) -> list[tuple[int, Run]]:
+        """The members that ended within ``timeout`` seconds, as runs."""
+
+    def stop(self, k: int) -> Run:
+        """Stop member ``k``: how it ended (cancelled, if it gave no answer in time)."""
 
 
-def _finish(entry, label: str) -> Run:
-    proc, conn, t0 = entry
-    try:
-        d = conn.recv()
-    except (EOFError, OSError):
-        d = {"result": Result(Status.FAILED, reason=f"the member process ended ({proc.exitcode})").to_dict(),
-             "spent": 0, "capped": False}
-    proc.join(STOP_GRACE)
-    conn.close()
-    result = Result(**{**d["result"], "status": Status(d["result"]["status"])})
-    return Run(label, result, int(d["spent"]), time.perf_counter() - t0, {"capped": d["capped"]})  # report
+class Forked:
+    """Members on up to ``workers`` processes forked from this one, each with its share of the memory."""
+
+    def __init__(self, instance: Instance, options: dict, max_mb: float, workers: int):
+        self.instance, self.options, self.max_mb, self.workers = instance, options, max_mb, workers
+        self.ctx = multiprocessing.get_context("fork")
+        self.running: dict[int, str] = {}
+        self.procs: dict[int, tuple] = {}
+
+    def room(self) -> int:
+        return self.workers - len(self.running)
+
+    def start(self, k: int, label: str, nodes: int | None, timeout: float | None) -> None:
+        here, there = self.ctx.Pipe()
+        args = (there, self.instance, label, nodes, timeout, self.max_mb / self.workers, self.options, self.workers)
+        proc = self.ctx.Process(target=_member_main, args=args, daemon=True)
+        proc.start()
+        there.close()
+        self.running[k] = label
+        self.procs[k] = (proc, here, time.perf_counter())  # report
+
+    def wait(self, timeout: float) -> list[tuple[int, Run]]:
+        ready = wait_any([p[1] for p in self.procs.values()], timeout=timeout)
+        return [(k, self._finish(k)) for k in [k for k, p in self.procs.items() if p[1] in ready]]
+
+    def _finish(self, k: int) -> Run:
+        label = self.running.pop(k)
+        proc, conn, t0 = self.procs.pop(k)
+        try:
+            d = conn.recv()
+        except (EOFError, OSError):
+            d = {"result": Result(Status.FAILED, reason=f"the member process ended ({proc.exitcode})").to_dict(),
+                 "spent": 0, "capped": False}
+        proc.join(STOP_GRACE)
+        conn.close()
+        result = Result(**{**d["result"], "status": Status(d["result"]["status"])})
+        return Run(label, result, int(d["spent"]), time.perf_counter() - t0, {"capped": d["capped"]})  # report
+
+    def stop(self, k: int) -> Run:
+        """Ask the member's process to stop, wait for its answer a little, kill it otherwise."""
+        proc, conn, t0 = self.procs[k]
+        try:
+            conn.send("stop")
+            if conn.poll(STOP_GRACE):
+                return self._finish(k)
+        except (EOFError, OSError):
+            pass
+        proc.kill()
+        proc.join()
+        conn.close()
+        del self.procs[k]
+        label = self.running.pop(k)
+        return Run(label, Result(Status.CANCELLED, reason="stopped"), 0, time.perf_counter() - t0)  # report
 
 
-def _stop(entry, label: str) -> Run:
-    """Ask a member process to stop, wait for its answer a little, kill it otherwise."""
-    proc, conn, t0 = entry
-    try:
-        conn.send("stop")
-        if conn.poll(STOP_GRACE):
-            return _finish(entry, label)
-    except (EOFError, OSError):
-        pass
-    proc.kill()
-    proc.join()
-    conn.close()
-    return Run(label, Result(Status.CANCELLED, reason="stopped"), 0, time.perf_counter() - t0)  # report
+class Pooled:
+    """Members as runs of a pool of the run layer (tiltcore.runs: a Dask cluster's workers)."""
+
+    def __init__(self, instance: Instance, options: dict, pool):
+        self.instance, self.options, self.pool = instance, options, pool
+        self.running: dict[int, str] = {}
+        self.started: dict[int, float] = {}
+
+    def room(self) -> int:
+        return self.pool.free()
+
+    def start(self, k: int, label: str, nodes: int | None, timeout: float | None) -> None:
+        from ..runs.pool import Task
+
+        name, _, variant = label.partition(":")
+        options = {**VARIANTS.get(variant, {}), **self.options}
+        self.pool.submit(Task(k, self.instance, name, NO_DEADLINE if timeout is None else timeout, options, nodes))
+        self.running[k] = label
+        self.started[k] = time.perf_counter()  # report
+
+    def wait(self, timeout: float) -> list[tuple[int, Run]]:
+        out = []
+        for event in self.pool.events(timeout):
+            if event.kind not in ("done", "lost") or event.key not in self.running:
+                continue
+            label = self.running.pop(event.key)
+            d = event.outcome.result if event.outcome is not None else {}
+            status = Status(d.get("status") or Status.FAILED)
+            fields = {f: d[f] for f in ("moves", "nodes", "peak_mb", "reason", "lower_bound", "extra") if d.get(f) is not None}
+            result = Result(status, **fields)
+            if event.kind == "lost":
+                result = Result(Status.FAILED, reason=event.reason)
+            seconds = time.perf_counter() - self.started.pop(event.key)  # report
+            out.append((event.key, Run(label, result, int(d.get("nodes") or 0), seconds, {"capped": bool(d.get("capped"))})))
+        return out
+
+    def stop(self, k: int) -> Run:
+        self.pool.cancel(k)
+        label = self.running.pop(k)
+        return Run(label, Result(Status.CANCELLED, reason="stopped"), 0, time.perf_counter() - self.started.pop(k))  # report
 
 
 def _member_main(conn: Connection, instance: Instance, label: str, nodes: int | None, timeout: float | None,

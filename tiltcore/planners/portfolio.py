@@ -23,7 +23,7 @@ from ..geometry import openness
 from ..model import Instance
 from ..result import Status
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
-from .members import VARIANTS, budgets, in_turn, run_member, side_by_side
+from .members import VARIANTS, Forked, Pooled, budgets, cluster_pool, in_turn, member_options, run_member, side_by_side
 from .refine import keep_bound, refine
 from .shorten import shorten_nodes
 
@@ -115,12 +115,16 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     total = NOMINAL if total is None else total
     nodes = budgets(plan, total, budgeted)
     workers = max(1, int(options.get("workers", 1)))
-    if workers > 1 and len(plan) > 1:
-        runs, beside = side_by_side(instance, labels, nodes, limits, options, workers)
+    given = member_options(options)
+    if options.get("dask"):  # the members on a cluster's workers
+        with cluster_pool(str(options["dask"]), limits.max_mb, workers) as pool:
+            runs, beside = side_by_side(instance, labels, nodes, limits, Pooled(instance, given, pool))
+    elif workers > 1 and len(plan) > 1:
+        runs, beside = side_by_side(instance, labels, nodes, limits, Forked(instance, given, limits.max_mb, workers))
     else:
-        runs, beside = in_turn(instance, labels, nodes, limits, options), 0
+        runs, beside = in_turn(instance, labels, nodes, limits, given), 0
     tried = [r.row() for r in runs]
-    extra = {"tried": tried, "workers": workers}
+    extra = {"tried": tried, "workers": workers} if not options.get("dask") else {"tried": tried, "dask": True}
     if beside:
         extra["nodes_beside"] = beside  # work of members stopped or too late: not in nodes
     peak = max((r.result.peak_mb for r in runs), default=0.0)
