@@ -43,6 +43,10 @@ MULTI_MOST = 8
 THRESHOLD = 4
 #: Memory the pairwise-distance rows of MMP/MMPT may take.
 DISTANCE_MB = 64.0
+#: Nodes a tiling drawn is charged besides its step searches: drawing it and
+#: its building orders is work too, so a planner that finds tiling after
+#: tiling and no order to build still comes to the end of its budget.
+TILING_COST = 1_000
 #: Share of the nodes left that the orders of one tiling may take since it
 #: last built more of X, and the least it may take.
 TILING_SHARE = 0.4
@@ -591,13 +595,15 @@ class Builder:
                     continue
                 found_any = True
                 self.stats.tilings += 1
+                limits.charge(TILING_COST)
                 orders = self.orders(assignment, limits)
                 moves = None
                 if orders.starts():
                     moves = self.build(assignment, orders, limits)
                 elif self.seed:
                     queue.append(assignment)
-            spent[which] += self.stats.nodes - before
+            # a build counts one node at least: tilings that start no search still take turns
+            spent[which] += self.stats.nodes - before + 1
             if moves is not None:
                 return moves
             status = limits.check(0, self.stats.peak_mb)
