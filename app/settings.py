@@ -58,6 +58,14 @@ class Settings:
     job_max_mb: float = 2048.0
     job_grace: float = 3.0
     job_nice: int = 10
+
+    @property
+    def member_workers(self) -> int:
+        """Processes one ``auto`` job may run its members on: the cores the job slots leave each.
+
+        Its default and its limit; a job's processes share its memory cap.
+        """
+        return max(1, cores() // max(1, self.workers))
     # who may do what (app/auth.py) and fair use
     api_tokens: Path | None = None
     allow_open: bool = False

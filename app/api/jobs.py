@@ -111,9 +111,10 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: 
         planners.check_applicable(spec, inst)
     except PlannerError as e:
         raise ApiError(422, "planner", str(e)) from None
+    options = job_options(body.options, planner, s.member_workers)
     try:
         job = ctx.store.add_job(
-            body.board_id, planner, float(timeout), body.options,
+            body.board_id, planner, float(timeout), options,
             [list(c) for c in body.tiles] if body.tiles is not None else None, body.max_nodes, s.max_queue,
             token_name=caller.name, owner=caller.key, max_active=s.max_active_jobs if s.fair_use else 0,
         )
@@ -124,6 +125,22 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: 
     ctx.executor.notify()
     response.headers["Location"] = f"/api/jobs/{job['id']}"
     return _present(ctx, job)
+
+
+def job_options(options: dict, planner: str, most: int) -> dict:
+    """A job's planner options, checked: ``workers`` from 1 to ``most`` (``auto`` gets ``most`` by default).
+
+    A job's members run where the service puts them: ``dask`` (an address
+    to connect to) is not for jobs.
+    """
+    if "dask" in options:
+        raise ApiError(422, "options.dask", "jobs run where the service puts them; leave dask out")
+    workers = options.get("workers", most if planner == "auto" else None)
+    if workers is None:
+        return options
+    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= most:
+        raise ApiError(422, "options.workers", f"must be a whole number from 1 to {most} on this service")
+    return {**options, "workers": workers}
 
 
 # -- read ---------------------------------------------------------------------------------
