@@ -18,6 +18,7 @@ import random
 import sys
 
 import numpy as np
+from naive import random_target
 
 from tiltcore.building import tilings
 from tiltcore.engine import keys, kernels, store
@@ -44,13 +45,8 @@ def random_instance(seed: int) -> Instance:
         n = k if rng.random() < 0.4 else rng.randint(k, min(6, len(cells) - 1)) if len(cells) > k else 0
         if n < k:
             continue
-        target = [rng.choice(cells)]
-        for _ in range(40):
-            x, y = rng.choice(target)
-            dx, dy = rng.choice([(0, 1), (1, 0), (0, -1), (-1, 0)])
-            if len(target) < k and board.is_open(x + dx, y + dy) and (x + dx, y + dy) not in target:
-                target.append((x + dx, y + dy))
-        if len(target) < k:
+        target = random_target(rng, board, cells, k, 40)
+        if target is None:
             continue
         pos = rng.sample(cells, n)
         seeded = rng.random() < 0.35

@@ -177,6 +177,17 @@ class NaiveSim:
 Cell = tuple[int, int]
 
 
+def random_target(rng, board, cells: list[Cell], k: int, tries: int) -> list[Cell] | None:
+    """A connected target of ``k`` open cells grown from a random one in ``tries`` random steps, or None."""
+    target = [rng.choice(cells)]
+    for _ in range(tries):
+        x, y = rng.choice(target)
+        dx, dy = rng.choice([(0, 1), (1, 0), (0, -1), (-1, 0)])
+        if len(target) < k and board.is_open(x + dx, y + dy) and (x + dx, y + dy) not in target:
+            target.append((x + dx, y + dy))
+    return target if len(target) == k else None
+
+
 def distances(inst: Instance, sources, open_sources: bool = True) -> dict[Cell, int]:
     """Shortest-path steps over open cells from the nearest of ``sources``.
 

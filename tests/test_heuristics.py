@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from naive import distances, state_graph
+from naive import distances, random_target, state_graph
 
 from tiltcore.engine.arrays import compile_instance
 from tiltcore.engine.heuristics import PRUNED
@@ -53,13 +53,8 @@ def small_instance(seed: int) -> Instance:
         n = rng.randint(k, 4 if w * h <= 8 else 3)
         if len(cells) < n + 1:
             continue
-        target = [rng.choice(cells)]
-        for _ in range(30):
-            x, y = rng.choice(target)
-            dx, dy = rng.choice([(0, 1), (1, 0), (0, -1), (-1, 0)])
-            if len(target) < k and board.is_open(x + dx, y + dy) and (x + dx, y + dy) not in target:
-                target.append((x + dx, y + dy))
-        if len(target) < k:
+        target = random_target(rng, board, cells, k, 30)
+        if target is None:
             continue
         pos = rng.sample(cells, n)
         seeded = rng.random() < 0.3

@@ -97,3 +97,9 @@ def test_a_dask_cluster_gives_the_plan_of_one_worker(instances_dir) -> None:
     assert remote.status == "solved" and remote.extra.get("dask") and not remote.capped
     assert (remote.moves, remote.nodes) == (local.moves, local.nodes)
     assert [r["nodes"] for r in remote.extra["tried"]] == [r["nodes"] for r in local.extra["tried"]]
+
+
+def test_members_stopped_by_the_deadline_end_as_a_timeout(instances_dir) -> None:
+    inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")  # no member answers in seconds
+    r = planners.solve(inst, "auto", timeout=3, options={"workers": 2})
+    assert (r.status, r.capped) == ("timeout", True)

@@ -144,9 +144,12 @@ def side_by_side(
                 break
             if not runner.running:
                 break  # a limit ended the run
-            if limits.check() is not None:  # the deadline or a cancel: what runs now ends with it
+            end = limits.check()
+            if end is not None:  # the deadline or a cancel: what runs now ends with it, as the same status
                 for k in list(runner.running):
                     done[k] = runner.stop(k)
+                    if done[k].result.status == Status.CANCELLED:
+                        done[k].result.status = end
                 continue
             for k, run in runner.wait(POLL):
                 if k > first:
