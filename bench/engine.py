@@ -1,9 +1,11 @@
 """Search engine benchmark: node rate, bytes per node, and bfs/gd/ggd on p1.
 
 Prints its figures and records them in bench/results/engine.json and
-engine.md. Not a test: the numbers depend on the machine and its load.
+engine.md. Not a test: the rates depend on the machine and its load; the
+solves run at a node budget, so their plans and node counts do not (the
+timeout only caps them).
 
-    .venv/bin/python bench/engine.py [--timeout 10] [--rate-seconds 3] [--limit N]
+    .venv/bin/python bench/engine.py [--nodes 2000000] [--timeout 60] [--rate-seconds 3] [--limit N]
 """
 
 from __future__ import annotations
@@ -74,14 +76,18 @@ def rate_summary(rates: list[dict], mode: str) -> dict:
     }
 
 
-def measure_solves(files: list[Path], timeout: float) -> list[dict]:
+def measure_solves(files: list[Path], timeout: float, nodes: int) -> list[dict]:
+    """bfs, gd and ggd on each instance within ``nodes`` stored nodes (``timeout`` only a cap).
+
+    Below the cap the rows (status, nodes, plan) are the same on any machine.
+    """
     rows = []
     for name in ("bfs", "gd", "ggd"):
         for f in files:
-            r = planners.solve(formats.load(f), name, timeout=timeout)
+            r = planners.solve(formats.load(f), name, timeout=timeout, max_nodes=nodes)
             rows.append({"instance": f.name, "planner": name, "status": r.status, "length": r.length,
                          "seconds": round(r.seconds, 3), "nodes": r.nodes, "peak_mb": round(r.peak_mb, 1),
-                         "verified": r.verified, "load_avg": round(os.getloadavg()[0], 2)})
+                         "verified": r.verified, "moves": r.moves, "load_avg": round(os.getloadavg()[0], 2)})
             print(f"solve {name:4} {f.name:34} {r.status:10} {r.length:5} moves {r.seconds:6.2f} s", flush=True)
     return rows
 
@@ -93,6 +99,7 @@ def solve_summary(runs: list[dict], name: str) -> dict:
         "instances": len(rows), "solved": len(ok), "solved_share": round(len(ok) / max(len(rows), 1), 3),
         "infeasible": sum(r["status"] == "infeasible" for r in rows),
         "median_seconds": median([r["seconds"] for r in ok]), "median_length": median([r["length"] for r in ok]),
+        "capped": sum(r["status"] == "timeout" for r in rows),
         "all_verified": all(r["verified"] for r in ok),
         "median_load_avg": median([r.get("load_avg", 0) for r in rows]),
     }
@@ -100,7 +107,8 @@ def solve_summary(runs: list[dict], name: str) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--timeout", type=float, default=10.0)
+    ap.add_argument("--timeout", type=float, default=60.0, help="cap of each solve, seconds")
+    ap.add_argument("--nodes", type=int, default=2_000_000, help="node budget of each solve")
     ap.add_argument("--rate-seconds", type=float, default=3.0)
     ap.add_argument("--limit", type=int, help="only the first N instances")
     ap.add_argument("--only", choices=["rate", "solve"], help="run one part; the other is kept from the last record")
@@ -112,7 +120,7 @@ def main() -> int:
     planners.solve(formats.load(files[0]), "ggd", timeout=5)  # load the compiled kernels first
 
     rates = measure_rates(files, args.rate_seconds) if args.only != "solve" else old.get("rate_runs", [])
-    runs = measure_solves(files, args.timeout) if args.only != "rate" else old.get("solve_runs", [])
+    runs = measure_solves(files, args.timeout, args.nodes) if args.only != "rate" else old.get("solve_runs", [])
     by = {(r["instance"], r["planner"]): r for r in runs}
     both = [n for (n, p), r in by.items() if p == "gd" and r["status"] == "solved"
             and by.get((n, "bfs"), {}).get("status") == "solved"]
@@ -120,6 +128,7 @@ def main() -> int:
     result = {
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_avg": os.getloadavg()},
         "timeout_s": args.timeout if args.only != "rate" else old.get("timeout_s", args.timeout),
+        "max_nodes": args.nodes if args.only != "rate" else old.get("max_nodes"),
         "rate_seconds": args.rate_seconds if args.only != "solve" else old.get("rate_seconds", args.rate_seconds),
         "instances": len(files),
         "rate": {"bfs": rate_summary(rates, "bfs"), "ggd": rate_summary(rates, "greedy")},
@@ -155,7 +164,8 @@ def markdown(r: dict) -> str:
         f"(bfs {rb['runs_counted']}, ggd {rg['runs_counted']} runs); bytes include the transposition table and "
         "spare capacity of the growable arrays.",
         "",
-        f"| planner ({r['timeout_s']:g} s each) | solved | infeasible | median s | median length | load avg |",
+        f"| planner ({r.get('max_nodes') or 0:,} nodes each, {r['timeout_s']:g} s cap) | solved | infeasible | median s "
+        "| median length | load avg |",
         "|---|---|---|---|---|---|",
     ]
     for n, s in r["solve"].items():
