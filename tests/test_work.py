@@ -82,10 +82,13 @@ def test_tilt_solve_with_a_node_budget_alone_is_reproducible(instances_dir) -> N
     assert outs[0]["moves"] == outs[1]["moves"] and outs[0]["nodes"] == outs[1]["nodes"]
 
 
-def test_tilt_solve_refuses_no_workers(instances_dir) -> None:
+def test_tilt_solve_refuses_no_workers_and_a_cluster_for_one_planner(instances_dir) -> None:
     cmd = [TILT, "solve", str(instances_dir / P1), "--workers", "0"]
     out = subprocess.run(cmd, capture_output=True, text=True)
     assert out.returncode != 0 and "--workers" in out.stderr
+    cmd = [TILT, "solve", str(instances_dir / P1), "--planner", "ggd", "--dask", "local"]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.returncode != 0 and "--dask" in out.stderr
 
 
 def test_a_dask_cluster_gives_the_plan_of_one_worker(instances_dir) -> None:

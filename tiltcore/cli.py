@@ -290,6 +290,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if args.workers < 1:
             raise CliError("--workers: must be at least 1")
         options["workers"] = args.workers
+    if args.dask and args.planner != "auto":
+        raise CliError("--dask: only the planner auto runs members on a cluster")
     if args.planner == "auto":
         options.setdefault("workers", len(os.sched_getaffinity(0)))
         if args.dask:

@@ -106,6 +106,12 @@ class Result:
     lower_bound: int | None = None
     capped: bool = False
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "Result":
+        """The record :meth:`to_dict` made (from another process or a cluster), unknown keys left out."""
+        known = {f: d[f] for f in cls.__dataclass_fields__ if f in d and d[f] is not None}
+        return cls(**{**known, "status": Status(d.get("status") or Status.FAILED)})
+
     def to_dict(self) -> dict:
         """The record as JSON-ready values (rounded times, no inf or nan)."""
         d = asdict(self)

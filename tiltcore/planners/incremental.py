@@ -34,7 +34,7 @@ from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
-from .base import Limits, PlannerError, Result, register, work_left
+from .base import NODES_PER_SECOND, Limits, PlannerError, Result, register, work_left
 from .shorten import maybe_shorten
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
@@ -51,6 +51,8 @@ TILING_COST = 1_000
 #: last built more of X, and the least it may take.
 TILING_SHARE = 0.4
 TILING_MIN = 400_000
+#: The work a tiling's share is taken of when there is neither a node budget nor a deadline.
+NOMINAL_WORK = 150 * NODES_PER_SECOND
 #: Nodes one step search may store before the next cell or order is tried
 #: (all of them again with four times as many once a round ends), and
 #: the weight on h in its f = g + weight * h. Small steps that give up early
@@ -313,7 +315,8 @@ class Builder:
         # a tiling that keeps growing is not cut short in a small budget.
         # With one kind of free tile there is no other tiling to turn to.
         left = work_left(limits)
-        grace = float("inf") if left is None or self.one_tiling else max(TILING_MIN, TILING_SHARE * left)
+        left = NOMINAL_WORK if left is None else left  # neither budget nor deadline
+        grace = float("inf") if self.one_tiling else max(TILING_MIN, TILING_SHARE * left)
         until = self.stats.nodes + grace
         deepest = 0
         early: list[int] = []  # cells (indices) that failed last, in the order found: built first

@@ -18,9 +18,9 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Protocol
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_any
+from typing import Protocol
 
 from ..model import Instance
 from ..result import Result, Status
@@ -226,7 +226,7 @@ class Forked:
                  "spent": 0, "capped": False}
         proc.join(STOP_GRACE)
         conn.close()
-        result = Result(**{**d["result"], "status": Status(d["result"]["status"])})
+        result = Result.from_dict(d["result"])
         return Run(label, result, int(d["spent"]), time.perf_counter() - t0, {"capped": d["capped"]})  # report
 
     def stop(self, k: int) -> Run:
@@ -272,12 +272,8 @@ class Pooled:
             if event.kind not in ("done", "lost") or event.key not in self.running:
                 continue
             label = self.running.pop(event.key)
-            d = event.outcome.result if event.outcome is not None else {}
-            status = Status(d.get("status") or Status.FAILED)
-            fields = {f: d[f] for f in ("moves", "nodes", "peak_mb", "reason", "lower_bound", "extra") if d.get(f) is not None}
-            result = Result(status, **fields)
-            if event.kind == "lost":
-                result = Result(Status.FAILED, reason=event.reason)
+            d = event.outcome.result if event.kind == "done" and event.outcome is not None else {}
+            result = Result.from_dict(d) if d else Result(Status.FAILED, reason=event.reason or "the run was lost")
             seconds = time.perf_counter() - self.started.pop(event.key)  # report
             out.append((event.key, Run(label, result, int(d.get("nodes") or 0), seconds, {"capped": bool(d.get("capped"))})))
         return out

@@ -6,8 +6,9 @@ bench/results/planners.md): with a fixed seed, DFP solves almost everything
 in milliseconds, and a short GGD run after it catches small cases no
 building order covers; without one, MMPT does best by far. The last
 planner is always a complete search with all the work left, so an instance
-can also be proved infeasible. The first verified plan wins and is refined (refine.py: an exact search capped at its length,
-shortening, other planners' plans). With the option ``improve``, the
+can also be proved infeasible. The first verified plan wins and is refined
+(refine.py: an exact search capped at its length, shortening, other
+planners' plans). With the option ``improve``, the
 refinement goes on until the time limit and reports each shorter plan.
 The result's ``lower_bound`` is the best one its members and the
 refinement proved.
@@ -124,7 +125,7 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     else:
         runs, beside = in_turn(instance, labels, nodes, limits, given), 0
     tried = [r.row() for r in runs]
-    extra = {"tried": tried, "workers": workers} if not options.get("dask") else {"tried": tried, "dask": True}
+    extra = {"tried": tried, **({"dask": True} if options.get("dask") else {"workers": workers})}
     if beside:
         extra["nodes_beside"] = beside  # work of members stopped or too late: not in nodes
     peak = max((r.result.peak_mb for r in runs), default=0.0)
