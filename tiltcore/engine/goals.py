@@ -113,15 +113,19 @@ def config_goal(mode: int, n: int, cells: int, kinds: int, dtype: type) -> Goal:
     )
 
 
-def load_config(goal: Goal, state: np.ndarray, a, scratch, queue: np.ndarray) -> None:
+def load_config(goal: Goal, state: np.ndarray, a, scratch, queue: np.ndarray, reach: int = 0) -> None:
     """Make ``state`` (canonical) the configuration of ``goal``: fills its tables in place.
 
-    ``a`` is the instance's Arrays, ``scratch`` its Scratch buffers.
+    ``a`` is the instance's Arrays, ``scratch`` its Scratch buffers; with a
+    ``reach``, distances of ``reach`` or more are all ``reach``
+    (:func:`fill_within`), which is cheaper and all a search capped at
+    ``reach`` steps can tell apart.
     """
     goal.cfg_state[:] = state
     config_tables(
         goal.cfg_state, a.kind, a.group_start, len(a.kind_glues), a.blocked, a.offs, a.fixed, a.has_seed, a.stick,
         goal.cfg_dist, goal.cfg_kmin, goal.cfg_occ, goal.cfg_label, scratch.occ, scratch.labels, scratch.stack, queue,
+        reach,
     )
 
 
@@ -139,9 +143,22 @@ def fill_distances(row, start, blocked, offs, queue):
     ``start`` counts as open even when it is a wall. Distances saturate at
     32767 (``row`` is int16), which keeps them lower bounds.
     """
+    fill_within(row, start, blocked, offs, queue, 0)
+
+
+@njit(cache=True)
+def fill_within(row, start, blocked, offs, queue, reach):
+    """:func:`fill_distances` up to ``reach`` (0: no limit): cells at least
+    ``reach`` away, or unreached, hold ``reach``. Returns how many cells
+    ``queue`` holds: those nearer than ``reach``, ``start`` first.
+
+    A search that prunes every state of cost-to-go ``reach`` or more (an A*
+    capped at a plan length) needs no more and runs the same.
+    """
     n = blocked.shape[0]
+    far = -1 if reach <= 0 else reach
     for c in range(row.shape[0]):
-        row[c] = -1
+        row[c] = far
     row[start] = 0
     queue[0] = start
     head = 0
@@ -150,12 +167,15 @@ def fill_distances(row, start, blocked, offs, queue):
         c = queue[head]
         head += 1
         dc = min(np.int64(row[c]) + 1, 32767)
+        if reach > 0 and dc >= reach:
+            continue
         for d in range(4):
             m = c + offs[d]
-            if 0 <= m < n and row[m] < 0 and not blocked[m]:
+            if 0 <= m < n and row[m] == far and not blocked[m]:
                 row[m] = dc
                 queue[tail] = m
                 tail += 1
+    return tail
 
 
 @njit(cache=True)
@@ -684,25 +704,27 @@ def catching_cells(pos, labels, s, kind, need, stick, offs, blocked, x, out):
 
 @njit(cache=True)
 def config_tables(state, kind, group_start, nkinds, blocked, offs, fixed, has_seed, stick, cfg_dist, cfg_kmin,
-                  cfg_occ, cfg_label, occ, labels, stack, queue):
+                  cfg_occ, cfg_label, occ, labels, stack, queue, reach):
     """Fill the distance maps and occupancy of configuration ``state`` (canonical).
 
     ``cfg_dist[j]`` holds distances from tile j's cell, ``cfg_kmin[k]`` the
     smallest distance to any tile of kind k, ``cfg_occ`` kind + 1 per cell and
-    ``cfg_label`` the polyomino per cell.
+    ``cfg_label`` the polyomino per cell. Distances are those of
+    :func:`fill_within` up to ``reach`` (0: all of them).
     """
     n = state.shape[0]
     cells = blocked.shape[0]
-    for j in range(n):
-        fill_distances(cfg_dist[j], state[j], blocked, offs, queue)
+    far = -1 if reach <= 0 else reach
     for k in range(nkinds):
         for c in range(cells):
-            cfg_kmin[k, c] = -1
+            cfg_kmin[k, c] = far
     for j in range(n):
         k = kind[j]
-        for c in range(cells):
+        count = fill_within(cfg_dist[j], state[j], blocked, offs, queue, reach)
+        for q in range(count):
+            c = queue[q]
             v = cfg_dist[j, c]
-            if v >= 0 and (cfg_kmin[k, c] < 0 or v < cfg_kmin[k, c]):
+            if cfg_kmin[k, c] == far or v < cfg_kmin[k, c]:
                 cfg_kmin[k, c] = v
     fill_occupancy(state, occ)
     bond_labels(state, kind, fixed, has_seed, stick, offs, occ, labels, stack)
