@@ -82,3 +82,21 @@ def test_shortening_stops_at_its_deadline(instances_dir) -> None:
     plan = planners.solve(inst, "dfp", timeout=10).moves
     short = shorten(inst, plan, Limits(timeout=0.2))
     assert verify(inst, short) and len(short) <= len(plan)
+
+
+@pytest.mark.parametrize("nodes", [150_000, 2_000_000])
+def test_helpers_change_when_the_plan_comes_never_which(instances_dir, nodes) -> None:
+    # a dfp plan of about 1,700 steps: passes of dozens of windows, which
+    # helpers search from the end back; at 150,000 nodes the budget ends
+    # within a pass, where an outcome from a helper may no longer hold
+    inst = formats.load(instances_dir / "p3" / "maze_25_80_10_3_fixed_1.json")
+    plan = planners.solve(inst, "dfp", timeout=None, max_nodes=2_000_000, options={"shorten": False}).moves
+    runs = []
+    for workers in (1, 2):
+        sh = Shortener(inst, workers=workers)
+        limits = Limits(max_nodes=nodes)
+        runs.append((sh.shorten(plan, limits), limits.spent, sh.searches, sh.helped))
+    (one, spent1, searches1, helped1), (two, spent2, searches2, helped2) = runs
+    assert verify(inst, two) and len(two) < len(plan)
+    assert (one, spent1, searches1) == (two, spent2, searches2)
+    assert helped1 == 0 < helped2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import resource
 import threading
 import time
 from dataclasses import dataclass
@@ -190,6 +191,17 @@ def default_max_mb() -> float:
     except (ValueError, OSError):
         total = 8192.0
     return max(256.0, 0.6 * total)
+
+
+def share_address_space(workers: int) -> None:
+    """In a forked process, keep 1/``workers`` of what the address-space limit leaves (none: no limit),
+    so that processes working side by side stay within their parent's limit."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY:
+        return
+    with open("/proc/self/statm") as f:
+        used = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    resource.setrlimit(resource.RLIMIT_AS, (used + max(0, soft - used) // max(1, workers), hard))
 
 
 PlannerFn = Callable[[Instance, Limits, dict], Result]

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import resource
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -25,7 +24,7 @@ from typing import Protocol
 from ..model import Instance
 from ..result import Result, Status
 from ..sim import verify
-from .base import REGISTRY, Limits, PlannerError
+from .base import REGISTRY, Limits, PlannerError, share_address_space
 
 #: Options of the variants a schedule may name as ``planner:variant``.
 VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
@@ -287,10 +286,7 @@ class Pooled:
 def _member_main(conn: Connection, instance: Instance, label: str, nodes: int | None, timeout: float | None,
                  max_mb: float, options: dict, workers: int) -> None:
     """Body of a member process: its share of the address space, the member, its result down the pipe."""
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    if soft != resource.RLIM_INFINITY:
-        used = _vm_bytes()
-        resource.setrlimit(resource.RLIMIT_AS, (used + max(0, soft - used) // workers, hard))
+    share_address_space(workers)
     limits = Limits(timeout, nodes, max_mb, stop=conn.poll)
     try:
         result = run_member(instance, label, limits, options)
@@ -302,8 +298,3 @@ def _member_main(conn: Connection, instance: Instance, label: str, nodes: int | 
     finally:
         os._exit(0)
 
-
-def _vm_bytes() -> int:
-    """This process's address-space size (what RLIMIT_AS counts)."""
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")

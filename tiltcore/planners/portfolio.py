@@ -147,7 +147,7 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
             budget = shorten_nodes(limits, total, cap=cap)
             if budget > 0 or improve:
                 refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), last.label,
-                       budget, improve=improve, others=not long)
+                       budget, improve=improve, others=not long, workers=1 if options.get("dask") else workers)
             else:
                 out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
         out.nodes = limits.spent

@@ -63,12 +63,12 @@ RunFn = Callable[[str, Limits], Result]
 class Refiner:
     """Keeps the shortest plan of one solved result and what has been proved about it."""
 
-    def __init__(self, instance: Instance, result: Result, limits: Limits, report: bool = False):
+    def __init__(self, instance: Instance, result: Result, limits: Limits, report: bool = False, workers: int = 1):
         self.instance = instance
         self.result = result
         self.limits = limits
         self.report = report
-        self.sh = Shortener(instance)
+        self.sh = Shortener(instance, workers=workers)
         self.sh.start_bound()
         self.sh.raise_bound(result.lower_bound)
         self.found = 0
@@ -141,21 +141,23 @@ class Refiner:
 
 def refine(
     instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: int | None,
-    improve: bool = False, others: bool = True,
+    improve: bool = False, others: bool = True, workers: int = 1,
 ) -> None:
     """Shorten a solved ``result`` in place (module docstring, steps 1-4) within ``budget`` nodes (None: no cap).
 
     ``run`` plans with another planner, ``used`` names the one that made the
     plan; ``others`` False leaves out step 4. With ``improve``, the steps go
     on until ``limits`` ends (``budget`` is then ignored) and every shorter
-    plan is reported. Sets ``lower_bound`` and records ``length_before``,
-    ``length_after``, ``shorten_seconds`` (and with ``improve``
-    ``improvements``) in ``result.extra``.
+    plan is reported. ``workers`` processes share the window searches
+    (ahead.py), which changes when the plan comes, never which. Sets
+    ``lower_bound`` and records ``length_before``, ``length_after``,
+    ``shorten_seconds`` (and with ``improve`` ``improvements``) in
+    ``result.extra``.
     """
     if result.status != "solved" or not result.moves:
         return
     t0 = time.perf_counter()  # report
-    ref = Refiner(instance, result, limits, report=improve)
+    ref = Refiner(instance, result, limits, report=improve, workers=workers)
     sub = limits.sub(None if improve else budget)
     ref.exact(EXACT_FIRST, sub)
     ref.weighted(sub)

@@ -35,6 +35,7 @@ from ..engine.kernels import replay_states
 from ..engine.search import Search, make_problem, make_work, new_caches
 from ..model import DIRECTIONS, Instance
 from ..sim import verify
+from .ahead import Ahead, helpers_for
 from .base import Limits, work_left
 from .bounds import h_gd, search_bound
 
@@ -50,10 +51,13 @@ WINDOW_NODES = 20_000
 class Shortener:
     """Rewrites plans of one instance (see module docstring)."""
 
-    def __init__(self, instance: Instance, a: Arrays | None = None, window_nodes: int = WINDOW_NODES):
+    def __init__(self, instance: Instance, a: Arrays | None = None, window_nodes: int = WINDOW_NODES,
+                 workers: int = 1):
         self.a = a or compile_instance(instance)
         a = self.a
         self.window_nodes = window_nodes
+        #: Processes a pass of window searches may use (ahead.py): the same plan with any number.
+        self.workers = workers
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
         self.C = new_caches(a, 12)
@@ -63,6 +67,8 @@ class Shortener:
         self.finish: Search | None = None
         self.scratch = a.scratch()
         self.searches = 0
+        #: Window searches whose outcome came from the helpers (ahead.py).
+        self.helped = 0
         #: The best lower bound on the plan length proved so far (None: none).
         self.lower_bound: int | None = None
         #: How the last exact search ended ("" before the first).
@@ -114,8 +120,19 @@ class Shortener:
     # -- searches -----------------------------------------------------------------------------
     def between(self, start: np.ndarray, end: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
         """The fewest steps from ``start`` to exactly ``end`` if fewer than ``shorter_than``."""
-        Gl.load_config(self.goal, end, self.a, self.scratch, self.W.queue)
-        return self._run(self.exact, start, self.goal._replace(fcap=shorter_than), limits)
+        out = self._exact_search(start, end, shorter_than, limits.sub(self.window_nodes))
+        return self._accept(out.status, out.moves, shorter_than)
+
+    def _exact_search(self, start: np.ndarray, end: np.ndarray, shorter_than: int, limits: Limits):
+        """The engine's outcome of the search from ``start`` for exactly ``end`` (see :meth:`between`)."""
+        Gl.load_config(self.goal, end, self.a, self.scratch, self.W.queue, reach=shorter_than)
+        self.exact.reset(start, self.goal._replace(fcap=shorter_than))
+        self.searches += 1
+        return self.exact.run(limits)
+
+    @staticmethod
+    def _accept(status: str, moves: str, shorter_than: int) -> str | None:
+        return moves if status == "solved" and len(moves) < shorter_than else None
 
     def to_target(self, start: np.ndarray, shorter_than: int, limits: Limits) -> str | None:
         """The fewest steps from ``start`` to X assembled if fewer than ``shorter_than`` (A* on h_GD)."""
@@ -129,9 +146,7 @@ class Shortener:
         search.reset(start, goal)
         out = search.run(limits.sub(self.window_nodes))
         self.searches += 1
-        if out.status == "solved" and len(out.moves) < goal.fcap:
-            return out.moves
-        return None
+        return self._accept(out.status, out.moves, goal.fcap)
 
     def from_start(self, moves: str, limits: Limits, weight: float = 1.0) -> str:
         """A shortest plan if A* on h_GD from the start finds one shorter than ``moves``, else ``moves``.
@@ -158,8 +173,26 @@ class Shortener:
 
     # -- the passes -----------------------------------------------------------------------------
     def windows(self, moves: str, w: int, limits: Limits) -> str:
-        """One pass of window searches of length ``w`` over the plan."""
+        """One pass of window searches of length ``w`` over the plan (helped ahead with more workers)."""
         states, _ = self.states(moves)
+        L = len(moves)
+        step = max(1, w // 2)
+        spans = [(i, min(i + w, L)) for i in range(0, L, step) if min(i + w, L) - i >= 2]
+        helpers = helpers_for(self.workers, len(spans))
+        ahead = None
+        if helpers:
+            def search(i: int, j: int, lim: Limits) -> tuple[str, str, int, float]:
+                out = self._exact_search(states[i], states[j], j - i, lim)
+                return out.status, out.moves, out.nodes, out.peak_mb
+
+            ahead = Ahead(search, spans, helpers, self.window_nodes, limits)
+        try:
+            return self._walk(moves, states, w, limits, ahead)
+        finally:
+            if ahead is not None:
+                ahead.close()
+
+    def _walk(self, moves: str, states: np.ndarray, w: int, limits: Limits, ahead: Ahead | None) -> str:
         out = []
         i = 0
         L = len(moves)
@@ -171,7 +204,7 @@ class Shortener:
                 out.append(moves[i:j])
                 i = j
                 continue
-            better = self.between(states[i], states[j], j - i, limits)
+            better = self._window(states, i, j, limits, ahead)
             if better is not None:
                 out.append(better)
                 i = j
@@ -180,6 +213,18 @@ class Shortener:
                 out.append(moves[i : i + step])
                 i += step
         return "".join(out)
+
+    def _window(self, states: np.ndarray, i: int, j: int, limits: Limits, ahead: Ahead | None) -> str | None:
+        """:meth:`between` configurations ``i`` and ``j`` of the plan, from the helpers' outcome if it holds."""
+        got = ahead.take(i) if ahead is not None else None
+        sub = limits.sub(self.window_nodes)
+        if got is None or not got.holds(int(sub.max_nodes)):
+            return self.between(states[i], states[j], j - i, limits)
+        sub.charge(got.nodes)
+        sub.note_mb(got.mb)
+        self.searches += 1
+        self.helped += 1
+        return self._accept(got.status, got.moves, j - i)
 
     def tail(self, moves: str, limits: Limits) -> str:
         """Replace the end of the plan by a shortest finish from a configuration before it."""
