@@ -131,10 +131,11 @@ def job_options(options: dict, planner: str, most: int) -> dict:
     """A job's planner options, checked: ``workers`` from 1 to ``most`` (``auto`` gets ``most`` by default).
 
     A job's members run where the service puts them: ``dask`` (an address
-    to connect to) is not for jobs.
+    to connect to) and ``dask_security`` are not for jobs.
     """
-    if "dask" in options:
-        raise ApiError(422, "options.dask", "jobs run where the service puts them; leave dask out")
+    for key in ("dask", "dask_security"):
+        if key in options:
+            raise ApiError(422, f"options.{key}", f"jobs run where the service puts them; leave {key} out")
     workers = options.get("workers", most if planner == "auto" else None)
     if workers is None:
         return options

@@ -3,8 +3,9 @@
 Each job is one task on the cluster (:class:`tiltcore.runs.cluster.DaskPool`),
 which runs the planner in a capped, killable process on its worker, as
 locally; claiming, progress, cancels and results go through the same
-dispatcher as local jobs. A job lost with the scheduler's connection is
-queued once more. ``TILT_DASK_SCHEDULER=local`` starts a LocalCluster of
+dispatcher as local jobs. An ``auto`` job's members are tasks on the
+cluster as well, submitted by the job's own run. A job lost with the
+scheduler's connection is queued once more. ``TILT_DASK_SCHEDULER=local`` starts a LocalCluster of
 ``TILT_WORKERS`` worker processes inside the service, for trying this out
 on one machine. ``TILT_DASK_SECURITY`` names a folder of TLS certificates
 (:func:`tiltcore.runs.cluster.tls_security`): the service then speaks TLS
@@ -43,6 +44,16 @@ class DaskExecutor(Dispatcher):
         self.client, self.cluster = connect(self.address, s.workers, security=security, timeout=CONNECT_TIMEOUT)
         return DaskPool(self.client, max_mb=s.job_max_mb, grace=s.job_grace, preload=s.planner_modules,
                         per_thread=1, address=self.address)
+
+    def task_options(self, job: dict) -> dict:
+        """An ``auto`` job's members run on the cluster too (portfolio.py), as the job's own tasks."""
+        options = super().task_options(job)
+        if job["planner"] != "auto" or self.client is None:
+            return options
+        options["dask"] = self.client.scheduler.address
+        if self.settings.dask_security:
+            options["dask_security"] = self.settings.dask_security
+        return options
 
     def pool_closed(self) -> None:
         if self.client is not None:

@@ -151,6 +151,10 @@ class Dispatcher:
             self._on(event)
         self._forward_cancels(pool)
 
+    def task_options(self, job: dict) -> dict:
+        """The planner options a job's run gets: the job's own."""
+        return dict(job["options"] or {})
+
     def _fill_slots(self, pool: Pool) -> None:
         while pool.free() > 0 and not self._stopping.is_set():
             job = self.store.claim_next(self.where())
@@ -159,7 +163,7 @@ class Dispatcher:
             job_id = int(job["id"])
             try:
                 task = Task(job_id, job_instance(self.store, job), job["planner"], job["timeout_s"],
-                            options=job["options"] or {}, max_nodes=job["max_nodes"])
+                            options=self.task_options(job), max_nodes=job["max_nodes"])
             except Exception as e:  # the board vanished or the start positions no longer fit
                 self.store.finish_job(job_id, "failed", f"cannot load the instance: {e}", None)
                 continue

@@ -6,6 +6,7 @@ test starts the service against it with a database of its own.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Iterator
@@ -20,7 +21,7 @@ from app.store import Store
 from service_support import (
     create_board, free_port, make_settings, process_gone, submit, tiny_doc, wait_job, wait_progress,
 )
-from tiltcore import formats
+from tiltcore import formats, planners
 from tiltcore.sim import verify
 
 distributed = pytest.importorskip("distributed")
@@ -129,3 +130,48 @@ def test_an_unreachable_scheduler_leaves_jobs_queued_and_health_degraded(tmp_pat
         assert h.status_code == 503 and h.json()["status"] == "degraded"
         assert "scheduler" in h.json()["executor"]["last_error"]
         assert c.get(f"/api/jobs/{job['id']}").json()["status"] == "queued"
+
+
+#: A p3 instance whose first member does not answer in its share and whose second does (tests/test_work.py).
+LATER = "p3/cave_20_160_10_3_notfixed_1.json"
+
+
+def test_an_auto_jobs_members_run_on_the_cluster_and_plan_as_one_worker(tmp_path, cluster, instances_dir):
+    path = instances_dir / LATER
+    options = {"shorten": False}
+    local = planners.solve(formats.load(path), "auto", timeout=300, max_nodes=8_000_000,
+                           options={**options, "workers": 1})
+    db = tmp_path / "tilt.db"
+    with TestClient(create_app(make_settings(db, dask_scheduler=cluster))) as c:
+        wait_ready(c)
+        bid = create_board(c, json.loads(path.read_text()))
+        job = wait_job(c, submit(c, bid, planner="auto", timeout_s=300, max_nodes=8_000_000, options=options)["id"],
+                       timeout=300)
+        assert job["status"] == "solved" and job["result"]["capped"] is False, job
+        moves = c.get(f"/api/jobs/{job['id']}/solution").json()["moves"]
+    store = Store(db).open()
+    try:
+        result = store.get_job(job["id"])["result"]
+    finally:
+        store.close()
+    assert result["extra"].get("dask") is True  # the members were tasks on the cluster
+    assert [r["nodes"] for r in result["extra"]["tried"]] == [r["nodes"] for r in local.extra["tried"]]
+    assert moves == local.moves
+
+
+def test_cancelling_an_auto_job_stops_its_members_on_the_cluster(tmp_path, cluster, instances_dir):
+    path = instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json"  # no member answers in seconds
+    with dask_client(tmp_path, cluster) as c, distributed.Client(cluster) as watch:
+        wait_ready(c)
+        bid = create_board(c, json.loads(path.read_text()))
+        job = wait_progress(c, submit(c, bid, planner="auto", timeout_s=120)["id"])
+        end = time.monotonic() + 30
+        while sum(len(keys) for keys in watch.processing().values()) < 2 and time.monotonic() < end:
+            time.sleep(0.1)  # the job's task and at least one member's
+        assert sum(len(keys) for keys in watch.processing().values()) >= 2
+        c.post(f"/api/jobs/{job['id']}/cancel")
+        assert wait_job(c, job["id"])["status"] == "cancelled"
+        end = time.monotonic() + 30
+        while any(watch.processing().values()) and time.monotonic() < end:
+            time.sleep(0.2)
+        assert not any(watch.processing().values()), watch.processing()

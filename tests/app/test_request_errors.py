@@ -132,6 +132,7 @@ CASES: list[tuple[str, str, str, dict, int, str, str]] = [
     ("more member workers than the service allows", "POST", "/api/jobs", {"json": {"board_id": BOARD, "options": {"workers": 10**6}}}, 422, "options.workers", "whole number from 1"),
     ("member workers not a number", "POST", "/api/jobs", {"json": {"board_id": BOARD, "options": {"workers": "all"}}}, 422, "options.workers", "whole number"),
     ("a cluster address in a job", "POST", "/api/jobs", {"json": {"board_id": BOARD, "options": {"dask": "tcp://127.0.0.1:8786"}}}, 422, "options.dask", "leave dask out"),
+    ("a cluster's certificates in a job", "POST", "/api/jobs", {"json": {"board_id": BOARD, "options": {"dask_security": "/etc"}}}, 422, "options.dask_security", "leave dask_security out"),
     ("job start on a wall", "POST", "/api/jobs", {"json": {"board_id": BOARD, "tiles": [[0, 0], [3, 0]]}}, 422, "tiles[1]", "blocked"),
     ("job body not json", "POST", "/api/jobs", {"content": b"{", "headers": {"content-type": "application/json"}}, 400, "body", "not valid JSON"),
     ("job body missing", "POST", "/api/jobs", {}, 422, "body", "required"),

@@ -97,6 +97,12 @@ class Limits:
         child.start, child.deadline, child._parent = self.start, self.deadline, self
         return child
 
+    def apart(self, nodes: int | None = None) -> "Limits":
+        """Like :meth:`sub`, but charging nothing here: for work whose nodes are charged later, once."""
+        child = self.sub(nodes)
+        child._parent = None
+        return child
+
     def charge(self, nodes: int) -> None:
         """Count ``nodes`` of finished work here and in the limits this part was made from."""
         lim: Limits | None = self

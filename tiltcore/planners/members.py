@@ -73,17 +73,22 @@ def budgets(plan: list[tuple[str, float]], total: int, budgeted: bool) -> list[i
     return out
 
 
+#: Options that say where a solve's members run, not how.
+WHERE = ("dask", "dask_security", "workers")
+
+
 def member_options(options: dict) -> dict:
     """The solve's options as its members take them: without those that say where the members run."""
-    return {k: v for k, v in options.items() if k not in ("dask", "workers")}
+    return {k: v for k, v in options.items() if k not in WHERE}
 
 
 @contextmanager
-def cluster_pool(address: str, max_mb: float, workers: int = 2) -> Iterator:
-    """A pool of runs on the Dask scheduler at ``address`` (``local``: a LocalCluster of ``workers``)."""
-    from ..runs.cluster import DaskPool, connect
+def cluster_pool(address: str, max_mb: float, workers: int = 2, security: str | None = None) -> Iterator:
+    """A pool of runs on the Dask scheduler at ``address`` (``local``: a LocalCluster of ``workers``),
+    over TLS with the certificates in the folder ``security`` if given."""
+    from ..runs.cluster import DaskPool, connect, tls_security
 
-    client, cluster = connect(address, workers)
+    client, cluster = connect(address, workers, security=tls_security(security) if security else None)
     pool = DaskPool(client, max_mb=max_mb)
     try:
         yield pool
@@ -142,6 +147,14 @@ def side_by_side(
             if all(k in done for k in range(min(first, nxt))) and (first < len(plan) or nxt == len(plan)):
                 break
             if not runner.running:
+                if nxt < min(first, len(plan)) and limits.check() is None:
+                    # no room where the runner runs them (a cluster busy with other
+                    # work): the next member runs here, as in_turn would run it
+                    done[nxt] = run_here(instance, plan[nxt], nodes[nxt], limits, runner.options)
+                    if done[nxt].verdict() or done[nxt].result.status == Status.CANCELLED:
+                        first = nxt
+                    nxt += 1
+                    continue
                 break  # a limit ended the run
             end = limits.check()
             if end is not None:  # the deadline or a cancel: what runs now ends with it, as the same status
@@ -172,10 +185,20 @@ def side_by_side(
     return runs, wasted + sum(r.nodes for k, r in done.items() if k > first)
 
 
+def run_here(instance: Instance, label: str, nodes: int | None, limits: Limits, options: dict) -> Run:
+    """One member in this process, its nodes left for the caller to charge (see side_by_side)."""
+    sub = limits.apart(nodes)
+    t0 = time.perf_counter()  # report
+    result = run_member(instance, label, sub, options)
+    return Run(label, result, sub.spent, time.perf_counter() - t0, {"capped": sub.capped})  # report
+
+
 class Runner(Protocol):
-    """Where :func:`side_by_side` runs members: ``running`` maps member index to label."""
+    """Where :func:`side_by_side` runs members: ``running`` maps member index to label;
+    ``options`` are those the members get."""
 
     running: dict[int, str]
+    options: dict
 
     def room(self) -> int:
         """How many more members may start now."""

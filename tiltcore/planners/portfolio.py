@@ -118,7 +118,7 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     workers = max(1, int(options.get("workers", 1)))
     given = member_options(options)
     if options.get("dask"):  # the members on a cluster's workers
-        with cluster_pool(str(options["dask"]), limits.max_mb, workers) as pool:
+        with cluster_pool(str(options["dask"]), limits.max_mb, workers, options.get("dask_security")) as pool:
             runs, beside = side_by_side(instance, labels, nodes, limits, Pooled(instance, given, pool))
     elif workers > 1 and len(plan) > 1:
         runs, beside = side_by_side(instance, labels, nodes, limits, Forked(instance, given, limits.max_mb, workers))

@@ -99,7 +99,9 @@ def run_remote(
     "worker"}``) and its progress reports (``"event": "progress"``) are
     published with ``log_event`` for a client subscribed to the topic.
     Returns the run's :class:`RunOutcome` as a dict, ``worker`` being this
-    worker's address.
+    worker's address. A run whose options name a cluster (``dask``: a
+    portfolio whose members run there) gives up its place in the worker's
+    thread pool while it waits, so that its members can run beside it.
     """
     from distributed import get_worker
 
@@ -113,6 +115,12 @@ def run_remote(
     run = PlannerRun(lau, task.instance, task.planner, task.timeout, options=task.options, max_nodes=task.max_nodes,
                      max_mb=max_mb, grace=grace)
     run.start()
+    if task.options.get("dask"):
+        # the run puts its own parts on the cluster and mostly waits for them:
+        # its thread leaves the worker's pool so that they find room
+        from distributed import secede
+
+        secede()
 
     def publish(msg: dict) -> None:
         if topic:
