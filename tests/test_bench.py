@@ -15,7 +15,7 @@ from typing import Iterator
 
 import pytest
 
-from tiltcore import bench, cli, formats, generate
+from tiltcore import bench, cli, formats, generate, report
 from tiltcore.planners import base as planner_base
 
 REPO = Path(__file__).resolve().parents[1]
@@ -184,6 +184,22 @@ def test_a_new_timeout_is_a_new_experiment_beside_the_old(tiny_dir, tmp_path):
         assert cli.main(["bench", str(tiny_dir / "cave_2_8_0_1_notfixed_1.json"), "--planner", "ggd",
                          "--timeout", timeout, "--workers", "1", "-q", "--out", str(out)]) == 0
     assert [r["timeout"] for r in rows_of(out)] == [5.0, 6.0]
+
+
+def test_a_sweep_at_a_node_budget_repeats_its_rows_and_is_a_new_experiment(tiny_dir, tmp_path, capsys):
+    out = tmp_path / "r.jsonl"
+    one = tiny_dir / "cave_2_8_0_1_notfixed_1.json"
+    for nodes in ("50", "50", "5000"):
+        assert cli.main(["bench", str(one), "--planner", "bfs", "--nodes", nodes, "--timeout", "60", "--workers", "1",
+                         "-q", "--out", str(out)]) == 0
+    assert "runs at 50 nodes (a cap of 60 s)" in capsys.readouterr().err
+    rows = rows_of(out)
+    assert [(r["max_nodes"], r["capped"]) for r in rows] == [(50, False), (5000, False)]  # the second 50 was skipped
+    assert rows[0]["status"] == "budget" and rows[0]["nodes"] == 50 and rows[1]["status"] == "solved"
+    summary = report.write_report([out], tmp_path / "report")
+    assert summary["series"] == ["bfs@50n", "bfs@5,000n"]
+    md = (tmp_path / "report" / "summary.md").read_text()
+    assert "50 nodes, 5,000 nodes (a node budget repeats on any machine" in md and "median nodes" in md
 
 
 @pytest.fixture(scope="module")

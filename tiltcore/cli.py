@@ -489,7 +489,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("instances", nargs="+", help="instance files or folders (searched for *.json)")
     b.add_argument("--planner", nargs="+", action="extend", metavar="NAME",
                    help=f"planners to run; give several names, repeat the flag, or both (default {DEFAULT_PLANNER})")
-    b.add_argument("--timeout", type=float, default=10.0, help="seconds per run (default 10)")
+    b.add_argument("--timeout", type=float, default=10.0, help="seconds per run (default 10; a cap with --nodes)")
+    b.add_argument("--nodes", "--max-nodes", dest="max_nodes", type=int,
+                   help="work per run in stored nodes: the same runs on any machine while the timeout is not reached")
     b.add_argument("--workers", type=int,
                    help="local worker processes, or LocalCluster workers with --dask local (default: cores - 1, at least 1)")
     b.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS, or 'local' for a LocalCluster")

@@ -11,8 +11,8 @@ Reads the JSONL rows ``tilt bench`` writes and produces, in one folder:
 - PNG plots drawn with matplotlib's Agg backend (no display needed), named
   in :data:`FIGURES`.
 
-A *series* is a planner, or a planner at a timeout when the rows hold more
-than one timeout. Shares count the runs of a series that were made; a
+A *series* is a planner, or a planner at a budget (a timeout, or a node
+budget with the timeout only a cap) when the rows hold more than one. Shares count the runs of a series that were made; a
 planner that cannot take an instance (``dfp`` without a seed) has no row for
 it, so its share is over the instances it can take, as in the paper.
 """
@@ -86,16 +86,26 @@ def planner_rank(name: str) -> tuple:
     return (PLANNER_ORDER.index(name), "") if name in PLANNER_ORDER else (len(PLANNER_ORDER), name)
 
 
+def budget_of(row: dict) -> str:
+    """What a run was given: ``2,000,000 nodes`` (its timeout only a cap) or ``10 s``."""
+    nodes = row.get("max_nodes")
+    return f"{int(nodes):,} nodes" if nodes is not None else f"{float(row.get('timeout') or 0):g} s"
+
+
+def _budget_rank(row: dict) -> tuple:
+    nodes = row.get("max_nodes")
+    return (nodes is not None, int(nodes or 0), float(row.get("timeout") or 0))
+
+
 def series_of(rows: Sequence[dict]) -> Callable[[dict], str]:
-    """How rows are labelled: by planner, or planner@timeout if several timeouts occur."""
-    timeouts = {float(r.get("timeout") or 0) for r in rows}
-    if len(timeouts) <= 1:
+    """How rows are labelled: by planner, or planner@budget if several budgets occur."""
+    if len({budget_of(r) for r in rows}) <= 1:
         return lambda r: str(r["planner"])
-    return lambda r: f"{r['planner']}@{float(r.get('timeout') or 0):g}s"
+    return lambda r: f"{r['planner']}@{budget_of(r).replace(' s', 's').replace(' nodes', 'n')}"
 
 
 def ordered_series(rows: Sequence[dict], label: Callable[[dict], str]) -> list[str]:
-    seen = {label(r): (planner_rank(r["planner"]), float(r.get("timeout") or 0)) for r in rows}
+    seen = {label(r): (planner_rank(r["planner"]), _budget_rank(r)) for r in rows}
     return sorted(seen, key=lambda s: seen[s])
 
 
@@ -176,6 +186,8 @@ def summarise(rows: Sequence[dict]) -> dict:
         planners[s] = {
             **share(rs), "planner": planner, "timeout": float(rs[0].get("timeout") or 0), "statuses": dict(statuses),
             "seconds": quartiles([float(r.get("seconds") or 0) for r in ok]),
+            "nodes": quartiles([float(r.get("nodes") or 0) for r in ok]),
+            "capped": sum(1 for r in rs if r.get("capped")),
             "length": quartiles([float(r.get("length") or 0) for r in ok]),
             "peak_mb": quartiles([peak(r) for r in ok]),
             "peak_mb_all_max": max((peak(r) for r in rs), default=None),
@@ -213,6 +225,7 @@ def summarise(rows: Sequence[dict]) -> dict:
         "instances": len(instances),
         "series": names,
         "timeouts": sorted({float(r.get("timeout") or 0) for r in rows}),
+        "budgets": [budget_of(r) for r in sorted({budget_of(r): r for r in rows}.values(), key=_budget_rank)],
         "sets": sorted(sets),
         # Which of the paper's sets our figures stand beside: the second only for sets drawn like it.
         "compare_with": "instanceset2" if sets and sets <= IS2_SETS else "instanceset1",
@@ -270,13 +283,21 @@ def _share_table(groups: dict[str, dict[Any, dict]], names: Sequence[str], what:
     return table([what, *names], ([v, *(frac(groups.get(s, {}).get(v, {})) for s in names)] for v in values))
 
 
+def _budgets_text(s: dict) -> str:
+    """``timeout 10 s`` or ``2,000,000 nodes (the timeout only a cap)``, for the report's first line."""
+    budgets = s.get("budgets") or [f"{t:g} s" for t in s["timeouts"]]
+    if all(b.endswith(" s") for b in budgets):
+        return "timeout " + ", ".join(budgets)
+    return ", ".join(budgets) + " (a node budget repeats on any machine; its timeout only a cap)"
+
+
 def markdown(summary: dict, title: str, sources: Sequence[str]) -> str:
     """The report as Markdown (figures linked from the same folder)."""
     s = summary
     names = s["series"]
     lines = [f"# {title}", ""]
     lines.append(f"{s['rows']} runs on {s['instances']} instances from {', '.join(f'`{p}`' for p in sources)};"
-                 f" timeout {', '.join(f'{t:g} s' for t in s['timeouts'])} per run"
+                 f" {_budgets_text(s)} per run"
                  + (f"; instance set {', '.join(s['sets'])}" if s["sets"] else "") + ".")
     c = s.get("conditions") or {}
     load = c.get("load") or {}
@@ -325,11 +346,13 @@ def markdown(summary: dict, title: str, sources: Sequence[str]) -> str:
     body = []
     for n in names:
         p = s["planners"][n]
-        t, ln = p["seconds"], p["length"]
-        body.append([n, t["n"], num(t["median"], 3), span(t, 3), num(t["max"], 2),
-                     num(ln["median"], 0), span(ln, 0), num(ln["mean"], 1)])
-    lines += table(["planner", "solved", "median s", "quartiles s", "max s", "median length", "quartiles length",
-                    "mean length"], body)
+        t, ln, nd = p["seconds"], p["length"], p.get("nodes") or quartiles([])
+        body.append([n, t["n"], num(nd["median"], 0), num(t["median"], 3), span(t, 3), num(t["max"], 2),
+                     num(ln["median"], 0), span(ln, 0), num(ln["mean"], 1), p.get("capped", 0)])
+    lines += ["Nodes are the work a run did, the same on any machine; seconds are this machine's. *Capped*: runs"
+              " the timeout cut short.", ""]
+    lines += table(["planner", "solved", "median nodes", "median s", "quartiles s", "max s", "median length",
+                    "quartiles length", "mean length", "capped"], body)
 
     lines += ["", "## GGD / GD plan length by board size (the paper's Table I)", "",
               "Mean ± SD of the ratio of GGD's plan length to GD's on instances both solved.", ""]

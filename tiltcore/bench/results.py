@@ -16,15 +16,19 @@ from pathlib import Path
 
 from .instances import BenchError
 
-#: Fields of a row that say which run it is: the instance (name and content digest), planner, timeout.
-KEY_FIELDS = ("name", "digest", "planner", "timeout")
+#: Fields of a row that say which run it is: the instance (name and content digest), planner,
+#: timeout and node budget (none in rows of sweeps without one).
+KEY_FIELDS = ("name", "digest", "planner", "timeout", "max_nodes")
 #: Result fields copied from a planner's result into a row.
-RESULT_FIELDS = ("status", "moves", "length", "seconds", "nodes", "peak_mb", "verified", "reason", "lower_bound")
+RESULT_FIELDS = ("status", "moves", "length", "seconds", "nodes", "peak_mb", "verified", "reason", "lower_bound",
+                 "capped")
 
 
 def row_key(row: dict) -> tuple:
     """The identity of a run (KEY_FIELDS); timeouts compare as floats."""
-    return (row.get("name"), row.get("digest"), row.get("planner"), float(row.get("timeout") or 0))
+    nodes = row.get("max_nodes")
+    return (row.get("name"), row.get("digest"), row.get("planner"), float(row.get("timeout") or 0),
+            None if nodes is None else int(nodes))
 
 
 class ResultsFile:

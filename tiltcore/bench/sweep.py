@@ -1,6 +1,8 @@
 """Sweeps: planners x instance files -> one JSONL row per run (``tilt bench``).
 
-A sweep is the cross product of instance files and planners at one timeout.
+A sweep is the cross product of instance files and planners at one timeout,
+and at one node budget if it is given one: then a run does the same work on
+any machine, the timeout only a cap (rows say ``capped`` where it cut a run).
 Each run is one planner on one instance in a process of its own
 (:mod:`tiltcore.runs`: memory cap, hard deadline, stop request), either in
 local worker processes or on a Dask cluster. Rows are appended to the output
@@ -11,9 +13,9 @@ file and does the rest. A half-written last line (a kill in mid-write) is
 dropped when the file is opened again.
 
 A run's identity is the instance (file name and content digest), the
-planner and the timeout: moving the instance folder or calling the command
-from another directory does not redo anything, and a new timeout is a new
-experiment kept beside the old one.
+planner, the timeout and the node budget: moving the instance folder or
+calling the command from another directory does not redo anything, and a
+new timeout or budget is a new experiment kept beside the old one.
 """
 
 from __future__ import annotations
@@ -45,14 +47,17 @@ class Run:
     planner: str
     timeout: float
     base: dict = field(default_factory=dict)
+    max_nodes: int | None = None
 
     @property
     def key(self) -> tuple:
         return row_key(self.base)
 
 
-def plan_runs(entries: Sequence[Entry], planner_names: Sequence[str], timeout: float) -> tuple[list[Run], list[str]]:
-    """Every applicable (instance, planner) pair, instance by instance.
+def plan_runs(
+    entries: Sequence[Entry], planner_names: Sequence[str], timeout: float, max_nodes: int | None = None,
+) -> tuple[list[Run], list[str]]:
+    """Every applicable (instance, planner) pair, instance by instance, at ``timeout`` and ``max_nodes``.
 
     Instance-major order means a sweep stopped early has compared all its
     planners on the same instances. Planners that cannot take an instance
@@ -76,7 +81,9 @@ def plan_runs(entries: Sequence[Entry], planner_names: Sequence[str], timeout: f
                 continue
             base = {"instance": e.path, "name": Path(e.path).stem, "digest": e.digest, **e.params,
                     "planner": spec.name, "timeout": float(timeout)}
-            runs.append(Run(e, spec.name, float(timeout), base))
+            if max_nodes is not None:
+                base["max_nodes"] = int(max_nodes)
+            runs.append(Run(e, spec.name, float(timeout), base, max_nodes))
     notes = [f"{n} {name} runs left out: {name} needs a fixed seed tile" for name, n in skipped.items()]
     return runs, notes
 
@@ -230,7 +237,7 @@ def finished_runs(runs: Sequence[Run], workers: int, dask: str | None, max_mb: f
               file=stream)
 
     try:
-        tasks = (Task(i, r.entry.instance, r.planner, r.timeout) for i, r in enumerate(runs))
+        tasks = (Task(i, r.entry.instance, r.planner, r.timeout, max_nodes=r.max_nodes) for i, r in enumerate(runs))
         for i, outcome in run_all(tasks, pool, on_lost=lost, stop=stop):
             yield runs[i], outcome
     finally:
@@ -269,6 +276,7 @@ def sweep(
     stream: TextIO | None = None,
     stop: StopFlag | None = None,
     dask_security: str | None = None,
+    max_nodes: int | None = None,
 ) -> SweepReport:
     """Run the sweep into ``out``, skipping the runs already there (see the module docstring)."""
     stream = stream or sys.stderr
@@ -276,7 +284,9 @@ def sweep(
     entries, notes = load_entries(instances)
     if not entries:
         raise BenchError("no instance files found in " + ", ".join(instances))
-    runs, skip_notes = plan_runs(entries, planner_names, timeout)
+    if max_nodes is not None and max_nodes < 1:
+        raise BenchError("--nodes: must be at least 1")
+    runs, skip_notes = plan_runs(entries, planner_names, timeout, max_nodes)
     results = ResultsFile(out)
     have = results.open()
     try:
@@ -297,7 +307,8 @@ def sweep(
         remote = bool(dask) and dask != "local"
         # On a remote cluster each worker sizes the cap to its own machine unless one is given.
         cap = max_mb if remote else (max_mb or default_max_mb(workers))
-        print(f"tilt bench: {len(entries)} instances x {len(planner_names)} planners = {len(runs)} runs at {timeout:g} s;"
+        at = f"{timeout:g} s" if max_nodes is None else f"{max_nodes:,} nodes (a cap of {timeout:g} s)"
+        print(f"tilt bench: {len(entries)} instances x {len(planner_names)} planners = {len(runs)} runs at {at};"
               f" {report.existing} already in {out}, {len(todo)} to do on {where}"
               + (f", up to {cap:.0f} MB each" if cap else ""), file=stream)
         if not todo:
@@ -334,7 +345,7 @@ def main(args: argparse.Namespace) -> int:
         rep = sweep(
             args.instances, args.planner or [DEFAULT_PLANNER], args.timeout, args.out, workers=args.workers, dask=args.dask,
             max_mb=args.max_mb, grace=getattr(args, "grace", 3.0), quiet=getattr(args, "quiet", False), stop=stop,
-            dask_security=getattr(args, "dask_security", None),
+            dask_security=getattr(args, "dask_security", None), max_nodes=getattr(args, "max_nodes", None),
         )
     except BenchError as e:
         print(f"tilt bench: {e}", file=sys.stderr)
