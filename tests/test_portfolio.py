@@ -121,3 +121,17 @@ def test_without_improve_auto_sends_no_improve_reports() -> None:
 def test_a_progress_report_carries_the_plan_length_when_there_is_one() -> None:
     assert Progress(1, 0, None, 0.5, "improve", 12).to_dict()["length"] == 12
     assert "length" not in Progress(1, 0, None, 0.5).to_dict()
+
+
+def test_every_schedule_row_names_its_measurements_and_ends_in_a_complete_search() -> None:
+    from pathlib import Path
+
+    from tiltcore.planners import REGISTRY
+    from tiltcore.planners.portfolio import SCHEDULES
+
+    record = (Path(__file__).resolve().parent.parent / "bench" / "results" / "schedule.md").read_text()
+    for row in SCHEDULES:
+        assert f"## {row.evidence}\n" in record, row.name
+        last, share = row.members[-1]
+        assert share == 1.0 and REGISTRY[last.partition(":")[0]].complete, row.name
+        assert all(label.partition(":")[0] in REGISTRY for label, _ in row.members)

@@ -1,15 +1,14 @@
 """``auto``: a portfolio of planners chosen from the instance, sharing one budget of work.
 
 Which planners run, in which order and with which share of the nodes depends
-on what the instance is (measured on the paper's instance sets, see
-bench/results/planners.md): with a fixed seed, DFP solves almost everything
-in milliseconds, and a short GGD run after it catches small cases no
-building order covers; without one, MMPT does best by far. The last
-planner is always a complete search with all the work left, so an instance
-can also be proved infeasible. The first verified plan wins and is refined
-(refine.py: an exact search capped at its length, shortening, other
-planners' plans). With the option ``improve``, the
-refinement goes on until the time limit and reports each shorter plan.
+on what the instance is: one table, :data:`SCHEDULES`, with the
+measurements behind each row in bench/results/schedule.md. With a fixed
+seed, DFP solves almost everything in milliseconds; without one, MMPT and
+MMP do best by far. The last planner is always a complete search with all
+the work left, so an instance can also be proved infeasible. The first
+verified plan wins and is refined (refine.py: an exact search capped at its
+length, shortening, other planners' plans). With the option ``improve``,
+the refinement goes on until the time limit and reports each shorter plan.
 The result's ``lower_bound`` is the best one its members and the
 refinement proved.
 
@@ -19,6 +18,8 @@ as long as the time limit, only a cap, does not cut the run short.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from ..geometry import openness
 from ..model import Instance
@@ -46,6 +47,41 @@ LARGE_BOARD = 100
 OPEN_BOARD = 0.7
 
 
+@dataclass(frozen=True)
+class Schedule:
+    """One row of :data:`SCHEDULES`: which instances it is for, and its members in the order they run.
+
+    ``members`` are ``(planner or planner:variant, share of the nodes left)``;
+    the last one, a complete search, gets the rest. ``evidence`` names the
+    section of bench/results/schedule.md with the measurements behind it.
+    """
+
+    name: str
+    when: str
+    members: tuple[tuple[str, float], ...]
+    evidence: str
+
+
+#: auto's schedules, the first whose ``name`` :func:`kind_of` gives an instance is its.
+SCHEDULES = (
+    Schedule("single", "a target of one tile", (("bfs", 1.0),), "one tile"),
+    Schedule("seed", "one fixed seed tile", (("dfp", 0.5), ("ggd", 0.1), ("mmpt", 0.5), ("ggd", 1.0)), "a seed"),
+    Schedule("seeds", "more than one fixed seed tile", (("ggd", 1.0),), "a seed"),
+    Schedule("small open", f"no seed, under {LARGE_TARGET} tiles, a board {LARGE_BOARD} or more a side and open",
+             (("mmp:multi", 0.75), ("mmpt", 0.5), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)),
+             "small targets"),
+    Schedule("small sticky", f"no seed, under {LARGE_TARGET} tiles, every tile sticks to every tile, spare tiles",
+             (("mmpt:spares", 0.5), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)),
+             "small targets"),
+    Schedule("small", f"no seed, under {LARGE_TARGET} tiles",
+             (("mmpt", 0.3), ("mmp:multi", 0.85), ("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)),
+             "small targets"),
+    Schedule("large", f"no seed, {LARGE_TARGET} tiles or more",
+             (("mmpt", 0.18), ("mmp:spares", 0.1), ("mmpt:spares", 0.85), ("mmpt:multi", 0.6), ("ggd", 1.0)),
+             "large targets"),
+)
+
+
 def all_sticky(instance: Instance) -> bool:
     """True if every tile bonds with every other on any side: tiles that meet on the way stay together."""
     kinds = {t.glues for t in instance.tiles}
@@ -55,51 +91,30 @@ def all_sticky(instance: Instance) -> bool:
     return all(instance.glue_rules.sticks(a, b) for a in glues for b in glues)
 
 
+def kind_of(instance: Instance) -> str:
+    """The name of the schedule for ``instance`` (see :data:`SCHEDULES`)."""
+    seeds = sum(t.fixed for t in instance.tiles)
+    if len(instance.target) == 1:
+        return "single"
+    if seeds:
+        return "seed" if seeds == 1 else "seeds"
+    if len(instance.target) >= LARGE_TARGET:
+        return "large"
+    board = instance.board
+    if min(board.width, board.height) >= LARGE_BOARD and openness(board) >= OPEN_BOARD:
+        return "small open"
+    if all_sticky(instance) and instance.extra_tiles > 0:
+        return "small sticky"
+    return "small"
+
+
 def schedule(instance: Instance) -> list[tuple[str, float]]:
     """``(planner, share of the nodes left)`` in the order they run; the last one gets the rest."""
-    seeds = sum(t.fixed for t in instance.tiles)
-    single = len(instance.target) == 1
-    if single:
-        return [("bfs", 1.0)]
-    if seeds == 1:
-        return [("dfp", 0.5), ("ggd", 0.1), ("mmpt", 0.5), ("ggd", 1.0)]
-    if seeds > 1:
-        return [("ggd", 1.0)]
-    # on p1- and p2-like instances without a seed, ggd and rrt solved nothing
-    # in 10 s that mmpt did not, and mmpt solves most within seconds. mmp
-    # solves some large boards where mmpt's pull towards the target area
-    # crowds the tiles: with spare tiles allowed to bond aside (p2's
-    # cave_10_120_3_3, p3's cave_20_160_10_3; mmpt with them loses p3's
-    # cave_30_120_10_5), and on targets under LARGE_TARGET tiles with
-    # steps that may add any next cell (p2's cave_13_120_5_5 in 8.5 s; none
-    # of the six p3 instances the others miss in 60 s). mmpt with such steps
-    # has solved p3 instances when time was short; ggd stays last as the
-    # complete search. On small targets mmpt gets 0.3 of the nodes: the
-    # unseen sample's maze_15_80_3_5 needs 4.5 s of it at 20 s. On large
-    # open boards mmp with such steps goes first: on the 120-cell caves of
-    # p2 and the unseen sample mmpt solved none of four, mmp 3 (the unseen
-    # cave_13_120_5_5 in 13 s). Where every tile sticks to every tile and
-    # some are spare, tiles that meet bond aside: mmpt with spares did
-    # better than mmpt on four of the six such instances of p2 and the
-    # unseen sample, worse on one (the unseen maze_10_80_5_1 in 7.4 s,
-    # mmpt not in 20 s)
-    if len(instance.target) < LARGE_TARGET:
-        board = instance.board
-        first = [("mmpt", 0.3), ("mmp:multi", 0.85)]
-        if min(board.width, board.height) >= LARGE_BOARD and openness(board) >= OPEN_BOARD:
-            first = [("mmp:multi", 0.75), ("mmpt", 0.5)]
-        elif all_sticky(instance) and instance.extra_tiles > 0:
-            first = [("mmpt:spares", 0.5), ("mmp:multi", 0.85)]
-        return first + [("mmp:spares", 0.5), ("mmpt:multi", 0.6), ("ggd", 1.0)]
-    # targets of LARGE_TARGET tiles or more: mmpt answered five of p3's
-    # instances without a seed in 0.4-7 s of planning, mmp with spares
-    # cave_20_160_10_3 in 1.3-2.3 s (mmpt in 17-24 s), mmpt with spares
-    # maze_20_160_10_3 in 23-32 s (no other member in 60 s); at 60 s they
-    # get 11, 5 and 38 s
-    return [("mmpt", 0.18), ("mmp:spares", 0.1), ("mmpt:spares", 0.85), ("mmpt:multi", 0.6), ("ggd", 1.0)]
+    kind = kind_of(instance)
+    return list(next(row for row in SCHEDULES if row.name == kind).members)
 
 
-__all__ = ["VARIANTS", "auto", "schedule"]
+__all__ = ["SCHEDULES", "VARIANTS", "Schedule", "auto", "kind_of", "schedule"]
 
 
 def member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
