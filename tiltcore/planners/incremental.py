@@ -28,21 +28,17 @@ import numpy as np
 
 from ..building import BuildingOrders, drawn_tilings
 from ..engine import goals as Gl
-from ..engine.arrays import Arrays, compile_instance
-from ..engine.grid import bfs_distance, translation_distance
+from ..engine.grid import bfs_distance
 from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
-from .base import NODES_PER_SECOND, Limits, PlannerError, Result, register, work_left
+from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .shorten import maybe_shorten
+from .step_goals import THRESHOLD, StepGoals  # noqa: F401 -- THRESHOLD: importable from here too
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
 MULTI_MOST = 8
-#: MMPT's threshold distance to the target area (paper, Sec. IV-C).
-THRESHOLD = 4
-#: Memory the pairwise-distance rows of MMP/MMPT may take.
-DISTANCE_MB = 64.0
 #: Nodes a tiling drawn is charged besides its step searches: drawing it and
 #: its building orders is work too, so a planner that finds tiling after
 #: tiling and no order to build still comes to the end of its budget.
@@ -103,7 +99,7 @@ class Stats:
     extra: dict = field(default_factory=dict)
 
 
-class Builder:
+class Builder(StepGoals):
     """The step searches of incremental construction on one instance.
 
     ``heuristic`` is ``mmp``, ``mmpt`` or ``dfp``; ``mode`` the search of each
@@ -114,29 +110,15 @@ class Builder:
         self, instance: Instance, heuristic: str, mode: str = "astar", step_nodes: int = STEP_NODES,
         max_mb: float = 4096.0, scale: int = STEP_WEIGHT,
     ):
-        self.instance = instance
-        self.a: Arrays = compile_instance(instance)
+        super().__init__(instance, heuristic, max_mb, scale)
         a = self.a
-        if int(a.fixed.sum()) > 1:
-            raise PlannerError("incremental planners take at most one fixed seed tile")
-        self.hmode = {"mmp": Gl.MMP, "mmpt": Gl.MMPT, "dfp": Gl.DFP}[heuristic]
         self.mode = mode
         self.step_nodes = step_nodes
-        self.scale = scale
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
         self.C = new_caches(a, 8)
-        self.seed = a.has_seed
         #: One kind of free tile: the target has a single tiling.
         self.one_tiling = len(set(a.kind[a.fixed == 0].tolist())) == 1
-        gs = a.group_start
-        self.groups = {int(a.kind[gs[g]]): (int(gs[g]), int(gs[g + 1])) for g in range(len(gs) - 1)}
-        xs = np.sort(a.target_cells)
-        self.x_rel = (xs - xs[0]).astype(np.int64)
-        self.x_anchor = int(xs[0])
-        self._area()
-        self._distance_rows(min(DISTANCE_MB, max_mb / 4))
-        self.scratch = a.scratch()
         self.memo: dict = {}
         self.stats = Stats()
         self.round_end = 0  # nodes after which a capped step ends the round
@@ -146,109 +128,6 @@ class Builder:
         #: Without a seed, let one step grow S at any of several cells
         #: (option step_multi; off, each step adds one given cell, as in the paper).
         self.multi = False
-        #: Without a seed, let tiles X does not need bond aside while S grows
-        #: (option spares; off, every second polyomino prunes, as in the paper).
-        self.spares = False
-
-    # -- per-instance tables -----------------------------------------------------------------
-    def _area(self) -> None:
-        """Target area A: every open cell the final polyomino can cover (MMPT, Sec. III-B.2)."""
-        a = self.a
-        reach = translation_distance(self.x_rel, len(self.x_rel), self.x_anchor, a.blocked, a.offs)
-        mask = np.zeros(a.cells, np.uint8)
-        for anchor in np.nonzero(reach >= 0)[0]:
-            mask[anchor + self.x_rel] = 1
-        cells = np.nonzero(mask)[0]
-        self.area_size = len(cells)
-        dist = bfs_distance(a.blocked, cells.astype(np.int64), a.offs)
-        self.d_area = Gl.distance_with_walls(dist, a.blocked, a.offs)
-
-    def _distance_rows(self, budget_mb: float) -> None:
-        """The cache of distance maps from destinations (MMP needs d(t, x) for every x it meets)."""
-        a = self.a
-        if self.hmode == Gl.DFP:
-            self.dmaps, self.dkeys = np.zeros((1, 1), np.int16), np.full(1, -1, np.int64)
-            return
-        if self.hmode == Gl.MMPT:
-            want = int(((self.d_area >= 0) & (self.d_area <= THRESHOLD)).sum())
-        else:
-            want = int((a.blocked == 0).sum()) + len(a.target_cells)
-        slots = 1 << max(0, (2 * want - 1).bit_length())
-        most = max(1, int(budget_mb * 2**20 // (2 * a.cells)))
-        while slots > most:
-            slots //= 2
-        self.dmaps = np.zeros((slots, a.cells), np.int16)
-        self.dkeys = np.full(slots, -1, np.int64)
-
-    def kinds_of(self, assignment: dict[Cell, int]) -> dict[int, int]:
-        """Padded cell -> kind for an X assignment."""
-        return {self.a.cell(*c): k for c, k in assignment.items()}
-
-    # -- goals ----------------------------------------------------------------------------------
-    def goal(self, placed: list[int], new: tuple[int, ...], kinds: dict[int, int], state: np.ndarray) -> Gl.Goal:
-        """The goal of the step adding the cells ``new`` to the cells ``placed`` (padded indices).
-
-        ``new`` holds one cell, or two that join together (seed instances);
-        empty, it is the final slide onto X.
-        """
-        a = self.a
-        sub = np.sort(np.array(placed, np.int64))
-        m = len(sub)
-        anchor = int(sub[0])
-        base = Gl.empty_goal(Gl.STEP, a.dtype)._replace(
-            m=m, d_area=self.d_area, thresh=THRESHOLD, weight=self.area_size, dmaps=self.dmaps, dkeys=self.dkeys,
-            scale=self.scale, spare=bool(self.spares), left=self._left(placed, kinds), sub_rel=sub - anchor,
-            sub_kinds=np.array([kinds[c] for c in sub], np.int64),
-        )
-        if not new:
-            rel = sub - anchor
-            reach = translation_distance(rel, m, anchor, a.blocked, a.offs)
-            return base._replace(hmode=Gl.SLIDE, next_rel=rel, next_kinds=np.array([kinds[c] for c in sub], np.int64),
-                                 next_reach=reach)
-        nxt = np.sort(np.concatenate([sub, np.array(new, np.int64)]))
-        next_rel = nxt - nxt[0]
-        goal = base._replace(
-            hmode=self.hmode, dest_off=np.int64(new[0] - anchor), next_rel=next_rel,
-            next_kinds=np.array([kinds[c] for c in nxt], np.int64),
-        )
-        need_lo, need_hi = self.groups.get(kinds[new[0]], (0, 0))
-        goal = goal._replace(need_lo=need_lo, need_hi=need_hi)
-        if self.seed:
-            if self.hmode == Gl.DFP or len(new) == 2:
-                goal = goal._replace(dfp=self._dfp_map(state, kinds[new[0]], new[0]))
-            if len(new) == 2:
-                lo2, hi2 = self.groups.get(kinds[new[1]], (0, 0))
-                goal = goal._replace(
-                    hmode=Gl.DFP, pair=True, need2_lo=lo2, need2_hi=hi2, dest2_off=new[1] - anchor,
-                    dfp2=self._dfp_map(state, kinds[new[1]], new[1]),
-                )
-            return goal
-        if m == 1:
-            first_lo, first_hi = self.groups.get(kinds[anchor], (0, 0))
-            goal = goal._replace(first_lo=first_lo, first_hi=first_hi)
-        else:
-            goal = goal._replace(sub_reach=translation_distance(sub - anchor, m, anchor, a.blocked, a.offs))
-        return goal._replace(next_reach=translation_distance(next_rel, len(nxt), int(nxt[0]), a.blocked, a.offs))
-
-    def _left(self, placed: list[int], kinds: dict[int, int]) -> np.ndarray:
-        """How many single tiles of each kind the cells of X besides S still need.
-
-        In the first step S is itself a single tile, so it counts too.
-        """
-        left = np.zeros(max(1, len(self.a.kind_glues)), np.int64)
-        done = set(placed) if len(placed) > 1 else set()
-        for c, k in kinds.items():
-            if c not in done:
-                left[k] += 1
-        return left
-
-    def _dfp_map(self, state: np.ndarray, need: int, x: int) -> np.ndarray:
-        """Distances to the fixed destination ``x`` around the seed's polyomino (DFP, Sec. III-B.3)."""
-        a, s = self.a, self.scratch
-        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, s.occ, s.labels, s.stack)
-        blocked = a.blocked.copy()
-        Gl.catching_cells(state, s.labels, s.labels[0], a.kind, need, a.stick, a.offs, a.blocked, x, blocked)
-        return bfs_distance(blocked, np.array([x], np.int64), a.offs)
 
     # -- one step ---------------------------------------------------------------------------------
     def root_h(self, state: np.ndarray, goal: Gl.Goal) -> int:
@@ -420,29 +299,6 @@ class Builder:
             except Reorder:
                 dead.clear()
                 until = self.stats.nodes + grace
-
-    def multi_goal(self, placed: list[int], news: list[tuple[int, ...]], goals: list[Gl.Goal]) -> Gl.Goal:
-        """A step goal (no seed) reached when S grows at any of the cells ``news``.
-
-        ``goals`` are the single-cell goals of the same cells (goal()), whose
-        shapes, kinds and reach maps become the alternatives.
-        """
-        anchor = min(placed)
-        k = len(news)
-        width = len(placed) + 1
-        alt_rel = np.zeros((k, width), np.int64)
-        alt_kinds = np.zeros((k, width), np.int64)
-        alt_reach = np.zeros((k, self.a.cells), np.int32)
-        alt_need = np.zeros((k, 2), np.int64)
-        alt_dest = np.zeros(k, np.int64)
-        for j, (new, g) in enumerate(zip(news, goals)):
-            alt_rel[j] = g.next_rel
-            alt_kinds[j] = g.next_kinds
-            alt_reach[j] = g.next_reach
-            alt_need[j] = (g.need_lo, g.need_hi)
-            alt_dest[j] = new[0] - anchor
-        return goals[0]._replace(n_alt=k, alt_dest=alt_dest, alt_rel=alt_rel, alt_kinds=alt_kinds,
-                                 alt_reach=alt_reach, alt_need=alt_need)
 
     def _grown_at(self, state: np.ndarray, size: int, goal: Gl.Goal) -> int:
         """Which alternative of a multi-cell goal the polyomino of ``size`` tiles in ``state`` is (-1: none)."""
