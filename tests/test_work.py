@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tiltcore import formats, planners
+from tiltcore import formats, planners, runs  # noqa: F401 -- runs: the members' way to a cluster
 from tiltcore.planners.base import NODES_PER_SECOND, Limits
 from tiltcore.planners.members import budgets
 

@@ -295,6 +295,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.planner == "auto":
         options.setdefault("workers", len(os.sched_getaffinity(0)))
         if args.dask:
+            from . import runs  # noqa: F401 -- the run layer gives the planners their way to the cluster
+
             options["dask"] = args.dask
     if args.planner in planners.names():
         # compile or load the kernels before the planner's clock starts

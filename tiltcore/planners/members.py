@@ -1,4 +1,4 @@
-"""Running a portfolio's members: one after another, or side by side in forked processes.
+"""Running a portfolio's members: one after another, or side by side in forked processes or on a cluster.
 
 Each member's node budget is fixed before any of them runs (:func:`budgets`),
 so running them side by side changes when the answer comes, never which
@@ -14,12 +14,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_any
-from typing import Protocol
+from typing import Callable, ContextManager, Protocol
 
 from ..model import Instance
 from ..result import Result, Status
@@ -32,8 +30,6 @@ VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
 STOP_GRACE = 2.0
 #: Seconds between two looks at the member processes.
 POLL = 0.05
-#: The time limit of a member run on a pool when the solve has none (a pool run needs one).
-NO_DEADLINE = 7 * 24 * 3600.0
 
 
 @dataclass
@@ -82,21 +78,25 @@ def member_options(options: dict) -> dict:
     return {k: v for k, v in options.items() if k not in WHERE}
 
 
-@contextmanager
-def cluster_pool(address: str, max_mb: float, workers: int = 2, security: str | None = None) -> Iterator:
-    """A pool of runs on the Dask scheduler at ``address`` (``local``: a LocalCluster of ``workers``),
-    over TLS with the certificates in the folder ``security`` if given."""
-    from ..runs.cluster import DaskPool, connect, tls_security
+#: Opens the members' runner on a cluster: ``(address, security folder, workers, max_mb, instance,
+#: options)`` to a context manager that yields a :class:`Runner`. The run layer provides it
+#: (tiltcore.runs, on import: it runs planners, so planners never import it).
+ClusterOpener = Callable[[str, "str | None", int, float, Instance, dict], ContextManager["Runner"]]
+_cluster_opener: ClusterOpener | None = None
 
-    client, cluster = connect(address, workers, security=tls_security(security) if security else None)
-    pool = DaskPool(client, max_mb=max_mb)
-    try:
-        yield pool
-    finally:
-        pool.close()
-        client.close()
-        if cluster is not None:
-            cluster.close()
+
+def provide_cluster(opener: ClusterOpener) -> None:
+    """Say how a solve's members reach a Dask cluster (called by tiltcore.runs when it is imported)."""
+    global _cluster_opener
+    _cluster_opener = opener
+
+
+def cluster_runner(address: str, security: str | None, workers: int, max_mb: float, instance: Instance,
+                   options: dict) -> ContextManager["Runner"]:
+    """The members' runner on the Dask scheduler at ``address`` (``local``: a LocalCluster of ``workers``)."""
+    if _cluster_opener is None:
+        raise PlannerError("members on a cluster need the run layer: import tiltcore.runs first (tilt solve --dask does)")
+    return _cluster_opener(address, security, workers, max_mb, instance, options)
 
 
 def run_member(instance: Instance, label: str, limits: Limits, options: dict) -> Result:
@@ -266,44 +266,6 @@ class Forked:
         del self.procs[k]
         label = self.running.pop(k)
         return Run(label, Result(Status.CANCELLED, reason="stopped"), 0, time.perf_counter() - t0)  # report
-
-
-class Pooled:
-    """Members as runs of a pool of the run layer (tiltcore.runs: a Dask cluster's workers)."""
-
-    def __init__(self, instance: Instance, options: dict, pool):
-        self.instance, self.options, self.pool = instance, options, pool
-        self.running: dict[int, str] = {}
-        self.started: dict[int, float] = {}
-
-    def room(self) -> int:
-        return self.pool.free()
-
-    def start(self, k: int, label: str, nodes: int | None, timeout: float | None) -> None:
-        from ..runs.pool import Task
-
-        name, _, variant = label.partition(":")
-        options = {**VARIANTS.get(variant, {}), **self.options}
-        self.pool.submit(Task(k, self.instance, name, NO_DEADLINE if timeout is None else timeout, options, nodes))
-        self.running[k] = label
-        self.started[k] = time.perf_counter()  # report
-
-    def wait(self, timeout: float) -> list[tuple[int, Run]]:
-        out = []
-        for event in self.pool.events(timeout):
-            if event.kind not in ("done", "lost") or event.key not in self.running:
-                continue
-            label = self.running.pop(event.key)
-            d = event.outcome.result if event.kind == "done" and event.outcome is not None else {}
-            result = Result.from_dict(d) if d else Result(Status.FAILED, reason=event.reason or "the run was lost")
-            seconds = time.perf_counter() - self.started.pop(event.key)  # report
-            out.append((event.key, Run(label, result, int(d.get("nodes") or 0), seconds, {"capped": bool(d.get("capped"))})))
-        return out
-
-    def stop(self, k: int) -> Run:
-        self.pool.cancel(k)
-        label = self.running.pop(k)
-        return Run(label, Result(Status.CANCELLED, reason="stopped"), 0, time.perf_counter() - self.started.pop(k))  # report
 
 
 def _member_main(conn: Connection, instance: Instance, label: str, nodes: int | None, timeout: float | None,

@@ -25,7 +25,9 @@ from ..geometry import openness
 from ..model import Instance
 from ..result import Status
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
-from .members import VARIANTS, Forked, Pooled, budgets, cluster_pool, in_turn, member_options, run_member, side_by_side
+from .members import (
+    VARIANTS, Forked, budgets, cluster_runner, in_turn, member_options, run_member, side_by_side,
+)
 from .refine import keep_bound, refine
 from .shorten import shorten_nodes
 
@@ -133,8 +135,9 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     workers = max(1, int(options.get("workers", 1)))
     given = member_options(options)
     if options.get("dask"):  # the members on a cluster's workers
-        with cluster_pool(str(options["dask"]), limits.max_mb, workers, options.get("dask_security")) as pool:
-            runs, beside = side_by_side(instance, labels, nodes, limits, Pooled(instance, given, pool))
+        with cluster_runner(str(options["dask"]), options.get("dask_security"), workers, limits.max_mb, instance,
+                            given) as runner:
+            runs, beside = side_by_side(instance, labels, nodes, limits, runner)
     elif workers > 1 and len(plan) > 1:
         runs, beside = side_by_side(instance, labels, nodes, limits, Forked(instance, given, limits.max_mb, workers))
     else:
