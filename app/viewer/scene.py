@@ -279,12 +279,7 @@ class BoardScene:
 
     def remove(self) -> None:
         """Take the board out of the scene (before another one is drawn)."""
-        for handle in self._handles:
-            try:
-                handle.remove()
-            except Exception:  # already gone with the client
-                pass
-        self._handles.clear()
+        remove_handles(self._handles)
 
     # -- colours -------------------------------------------------------------------
     def _tile_colors(self, frame: Frame | None) -> np.ndarray:
@@ -388,6 +383,16 @@ class BoardScene:
             extras.append(f"<span style='color:{hex_color(HALO)}'>◯</span> marks each tile on large boards")
         rows.append(" &nbsp; ".join(extras))
         return "<div style='font-size:0.8em;line-height:1.6'>" + "<br>".join(rows) + "</div>"
+
+
+def remove_handles(handles: list) -> None:
+    """Take these scene nodes out of the scene (those gone with the client already too) and empty the list."""
+    for handle in handles:
+        try:
+            handle.remove()
+        except Exception:  # already gone with the client
+            pass
+    handles.clear()
 
 
 def fit_camera(client: viser.ClientHandle, w: float, h: float, panel_px: int = 340) -> None:
