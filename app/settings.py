@@ -54,6 +54,8 @@ class Settings:
     max_timeout: float = 3600.0
     default_timeout: float = 60.0
     max_moves: int = 20000
+    #: Cells of boards one generated board may draw (tiltcore.generate's work budget): about 2 s here.
+    generate_cells: int = 800_000
     # job processes
     job_max_mb: float = 2048.0
     job_grace: float = 3.0
@@ -96,6 +98,7 @@ class Settings:
             "max_timeout": _get(env, "TILT_MAX_TIMEOUT", float, 3600.0, 0.001),
             "default_timeout": _get(env, "TILT_DEFAULT_TIMEOUT", float, 60.0, 0.001),
             "max_moves": _get(env, "TILT_MAX_MOVES", int, 20000, 1),
+            "generate_cells": _get(env, "TILT_GENERATE_CELLS", int, 800_000, 1),
             "job_grace": _get(env, "TILT_JOB_GRACE", float, 3.0, 0.0),
             "job_nice": _get(env, "TILT_JOB_NICE", int, 10, 0, 19),
             "api_tokens": Path(t) if (t := _get(env, "TILT_API_TOKENS", str, "").strip()) else None,

@@ -318,3 +318,14 @@ def test_write_set_native_and_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(ParameterError) as e:
         list(gen.set_members("instanceset1", per_cell=0))
     assert e.value.field == "per_cell"
+
+
+def test_a_work_budget_keeps_the_instance_or_names_what_to_lower() -> None:
+    p = params(board="maze", size=40, target_size=6, extra=2, seed=5)
+    assert formats.dumps(generate(**p, max_cells=10**9), "native") == formats.dumps(generate(**p), "native")
+    with pytest.raises(gen.ParameterError) as first:
+        generate(**p, max_cells=40 * 40 - 1)  # not even one board
+    assert first.value.field == "size"
+    with pytest.raises(gen.ParameterError) as later:  # a target with no room: boards drawn until the budget ends
+        generate(board="maze", size=40, target_size=300, seed=1, max_cells=10 * 40 * 40)
+    assert later.value.field == "target_size" and "10 boards drawn" in later.value.problem

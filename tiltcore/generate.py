@@ -80,7 +80,25 @@ class ParameterError(ValueError):
 # -- boards -------------------------------------------------------------------
 
 
-def cave_blocked(width: int, height: int, rng: random.Random) -> np.ndarray:
+class Work:
+    """Cells of the boards drawn so far, against an optional cap: the work of one generation,
+    counted the same on any machine. Past the cap, ParameterError names what to lower."""
+
+    def __init__(self, most: int | None = None):
+        self.most = most
+        self.cells = 0
+        self.attempts = 0
+
+    def charge(self, cells: int) -> None:
+        self.cells += cells
+        if self.most is not None and self.cells > self.most:
+            # within the first board the board is too large; after it, the target and tiles found no room
+            field = "size" if self.attempts == 0 else "target_size"
+            raise ParameterError(field, f"drawing these boards takes more than the {self.most:,} cells of work "
+                                 f"allowed here ({self.attempts} boards drawn); lower size, target_size or extra")
+
+
+def cave_blocked(width: int, height: int, rng: random.Random, work: Work | None = None) -> np.ndarray:
     """A cave board as ``blocked[y, x]``: a two-generation cellular automaton.
 
     Live cells are blocked; outside the board counts as alive. Only the
@@ -89,6 +107,8 @@ def cave_blocked(width: int, height: int, rng: random.Random) -> np.ndarray:
     """
     cells = width * height
     for _ in range(MAX_CAVE_DRAWS):
+        if work is not None:
+            work.charge(cells)
         alive = np.array([rng.random() < CAVE_ALIVE for _ in range(cells)], dtype=bool).reshape(height, width)
         for _ in range(CAVE_GENERATIONS):
             alive = _cave_generation(alive)
@@ -162,9 +182,14 @@ def maze_blocked(width: int, height: int, rng: random.Random) -> np.ndarray:
     return ~largest_open_region(blocked)
 
 
-def random_board(kind: str, size: int, rng: random.Random) -> Board:
-    """A square ``size x size`` board of the given type ("cave" or "maze")."""
-    blocked = cave_blocked(size, size, rng) if kind == "cave" else maze_blocked(size, size, rng)
+def random_board(kind: str, size: int, rng: random.Random, work: Work | None = None) -> Board:
+    """A square ``size x size`` board of the given type ("cave" or "maze"), its cells charged to ``work``."""
+    if kind == "cave":
+        blocked = cave_blocked(size, size, rng, work)
+    else:
+        if work is not None:
+            work.charge(size * size)
+        blocked = maze_blocked(size, size, rng)
     return Board(size, size, blocked)
 
 
@@ -323,19 +348,24 @@ def generate(
     fixed: bool = False,
     seed: int = 0,
     name: str | None = None,
+    max_cells: int | None = None,
 ) -> Instance:
     """A random instance drawn as in the paper (Sec. IV-A); deterministic in ``seed``.
 
     Parameters are checked first (ParameterError naming the parameter). A board
     on which the target finds no movable place, or the tiles no legal cells,
-    is drawn again, up to ``MAX_ATTEMPTS`` times.
+    is drawn again, up to ``MAX_ATTEMPTS`` times, and with ``max_cells`` for
+    as long as the cells of all boards drawn stay within it (the service's
+    work budget: the same instance within it, a ParameterError past it).
     """
     check_parameters(board, size, target_size, extra, glues, fixed, seed)
     rng = random.Random(seed)
     labels = glue_labels(glues)
     open_seen = 0
-    for _ in range(MAX_ATTEMPTS):
-        b = random_board(board, size, rng)
+    work = Work(max_cells)
+    for attempt in range(MAX_ATTEMPTS):
+        work.attempts = attempt
+        b = random_board(board, size, rng, work)
         open_seen = max(open_seen, int((~b.blocked).sum()))
         shape = random_polyomino(target_size, rng)
         spots = movable_placements(b, shape)

@@ -20,6 +20,7 @@ from .. import schemas
 from ..errors import ApiError, field_name, not_found
 from ..auth import need
 from .deps import BoardId, Creator, Ctx, Context, Limit, Offset, answers, next_page
+from .slots import Slots
 
 router = APIRouter(prefix="/boards", tags=["boards"])
 
@@ -29,6 +30,10 @@ FRAME_BUDGET = 2_000_000
 INLINE_BODY = 16_384
 #: Boards up to this many cells are converted on the event loop, larger ones in a worker thread.
 INLINE_CELLS = 4096
+#: Boards that may be generated at once; one more gets 429 at once (each draws up to
+#: Settings.generate_cells cells of boards, about 2 s here, in a thread of its own).
+MAX_GENERATIONS = 2
+GENERATIONS = Slots(MAX_GENERATIONS, 0.0, "generate", f"{MAX_GENERATIONS} boards are being generated")
 
 Format = Literal["native", "reference"]
 
@@ -168,8 +173,10 @@ def _generate(ctx: Context, data: dict) -> tuple[Instance, dict]:
     if p.target_size + p.extra > s.max_tiles:
         raise ApiError(422, "generate.extra", f"{p.target_size + p.extra} tiles exceed the limit of {s.max_tiles}")
     params = p.model_dump()
+    named = {"name": req.name} if req.name else {}
     try:
-        inst = generate.generate(**params, name=req.name) if req.name else generate.generate(**params)
+        with GENERATIONS.held():
+            inst = generate.generate(**params, **named, max_cells=s.generate_cells)
     except ValueError as e:
         field = getattr(e, "field", None)
         problem = getattr(e, "problem", None) or str(e)

@@ -9,7 +9,6 @@ pixels summed over its frames (422 beyond, saying what to lower).
 
 from __future__ import annotations
 
-import threading
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Path, Query
@@ -24,6 +23,7 @@ from ..auth import need
 from ..errors import ApiError, not_found
 from .boards import apply_start, load_board
 from .deps import Ctx
+from .slots import Slots
 
 _READ: list[Any] = [need("read")]
 
@@ -34,7 +34,7 @@ MAX_RENDERS = 2
 RENDER_WAIT = 10.0
 #: Most pixels one animation may hold, summed over its frames (2,001 frames of 600x631 fit).
 MAX_PIXEL_FRAMES = 1_200_000_000
-_slots = threading.BoundedSemaphore(MAX_RENDERS)
+RENDERS = Slots(MAX_RENDERS, RENDER_WAIT, "render", f"{MAX_RENDERS} pictures or animations are being drawn")
 
 _ID = Annotated[int, Path(ge=1, le=2**63 - 1)]
 _MEDIA = {"png": "image/png", "svg": "image/svg+xml", "gif": "image/gif", "mp4": "video/mp4"}
@@ -46,19 +46,6 @@ def _error(code: int, why: str) -> dict:
 
 _AUTH = {401: _error(401, "no token, or one the service does not know (only when the service has tokens)"),
          403: _error(403, "the token's role is too low (read is enough)")}
-
-
-class _Slot:
-    """One of the render slots, or 429 if none frees up in time."""
-
-    def __enter__(self) -> "_Slot":
-        if not _slots.acquire(timeout=RENDER_WAIT):
-            raise ApiError(429, "render", f"{MAX_RENDERS} pictures or animations are being drawn; retry in a few seconds",
-                           headers={"Retry-After": "5"})
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        _slots.release()
 
 
 def _render_error(e: render.RenderError) -> ApiError:
@@ -101,7 +88,7 @@ def board_image(
     if moves:
         steps = _script(moves, ctx.settings.max_moves)
         xy = render.plan_of(inst, steps, mode == "tilt").frames[-1].xy
-    with _Slot():
+    with RENDERS.held():
         try:
             data = render.board_image(inst, format, xy, width)
         except render.RenderError as e:
@@ -154,7 +141,7 @@ def job_animation(
         raise ApiError(422, "frames", f"{frames} frames of {w}x{h} pixels are {frames * w * h / 1e6:.0f} million pixels;"
                        f" at most {MAX_PIXEL_FRAMES / 1e6:.0f} million: lower width or smooth, or show fewer steps"
                        " with start and end")
-    with _Slot():
+    with RENDERS.held():
         try:
             data = render.animation_bytes(inst, moves, format, fps=fps, width=width, smooth=smooth, start=start, end=end)
         except render.RenderError as e:

@@ -103,3 +103,31 @@ def test_boards_carry_links_to_their_parts(shared_client):
     assert shared_client.get(links["jobs"]).json()["total"] == 0
     doc = json.loads(shared_client.get(links["instance"]).content)
     assert doc["format"] == "tilt"
+
+
+def test_heavy_generation_ends_within_its_work_budget_naming_what_to_lower(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from service_support import make_settings
+
+    # once 10.7 s of drawing 100 mazes of 168 cells a side before a 422
+    heavy = {"board": "maze", "size": 168, "target_size": 197, "extra": 0, "glues": 1, "seed": 68923}
+    with TestClient(create_app(make_settings(tmp_path / "t.db", max_side=168, max_tiles=200))) as c:
+        r = c.post("/api/boards", json={"generate": heavy})
+    # the budget (800,000 cells, about 2 s here) ends it after 28 boards
+    assert r.status_code == 422 and r.json()["field"] == "generate.target_size", r.text
+    assert "cells of work" in r.json()["problem"] and "28 boards drawn" in r.json()["problem"]
+
+
+def test_generations_beyond_those_running_answer_429(shared_client, monkeypatch):
+    from app.api import boards
+    from app.api.slots import Slots
+
+    slots = Slots(1, 0.0, "generate", "1 board is being generated")
+    monkeypatch.setattr(boards, "GENERATIONS", slots)
+    params = {"board": "cave", "size": 20, "target_size": 3, "extra": 1, "glues": 2, "fixed": False, "seed": 11}
+    with slots.held():  # another request is generating
+        r = shared_client.post("/api/boards", json={"generate": params})
+        assert r.status_code == 429 and r.json()["field"] == "generate" and r.headers["retry-after"] == "5"
+    assert shared_client.post("/api/boards", json={"generate": params}).status_code == 201

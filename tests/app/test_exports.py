@@ -198,17 +198,14 @@ def test_too_large_an_animation_is_refused(shared_client, board, monkeypatch) ->
 
 
 def test_busy_renderers_answer_429_with_retry_after(shared_client, board, monkeypatch) -> None:
-    import threading
+    from app.api.slots import Slots
 
-    monkeypatch.setattr(exports, "_slots", threading.BoundedSemaphore(1))
-    monkeypatch.setattr(exports, "RENDER_WAIT", 0.05)
-    exports._slots.acquire()  # someone else is drawing
-    try:
+    slots = Slots(1, 0.05, "render", "1 picture is being drawn")
+    monkeypatch.setattr(exports, "RENDERS", slots)
+    with slots.held():  # someone else is drawing
         r = shared_client.get(f"/api/boards/{board}/image")
         error(r, 429, "render")
         assert r.headers["retry-after"] == "5"
-    finally:
-        exports._slots.release()
     assert shared_client.get(f"/api/boards/{board}/image").status_code == 200
 
 
