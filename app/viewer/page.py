@@ -25,10 +25,11 @@ import socket
 import threading
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Annotated, Any, Callable
 
 import viser
 from fastapi import APIRouter, WebSocket
+from fastapi import Path as PagePath
 from fastapi.responses import HTMLResponse
 
 log = logging.getLogger("tilt.viewer")
@@ -64,6 +65,10 @@ _SCRIPT = """<script>
 </script>"""
 
 
+#: The largest id a viewer page takes: what the store's ids go up to (a signed 64-bit integer).
+MAX_PAGE_ID = 2**63 - 1
+
+
 @lru_cache(maxsize=1)
 def _client_html() -> str:
     return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text()
@@ -73,7 +78,8 @@ def page_html(viser_port: int, title: str) -> str:
     """viser's client page, set up for one board or job on ``viser_port``."""
     doc = _client_html()
     doc = doc.replace("<head>", "<head>" + _SCRIPT % {"key": PAGE_KEY, "port": viser_port}, 1)
-    return re.sub(r"<title>.*?</title>", f"<title>{html.escape(title)}</title>", doc, count=1)
+    # a function, not a replacement string: re would read backslashes in the title as escapes
+    return re.sub(r"<title>.*?</title>", lambda _: f"<title>{html.escape(title)}</title>", doc, count=1)
 
 
 def parse_page(path: str | None) -> tuple[str, str] | None:
@@ -189,11 +195,11 @@ def make_router(viewer_port: Callable[[], int | None]) -> APIRouter:
         return page("tilt viewer")
 
     @router.get("/viewer/board/{board_id}", response_class=HTMLResponse, summary="Viewer: one board")
-    def viewer_board(board_id: str) -> HTMLResponse:
+    def viewer_board(board_id: Annotated[int, PagePath(ge=1, le=MAX_PAGE_ID)]) -> HTMLResponse:
         return page(f"tilt · board {board_id}")
 
     @router.get("/viewer/job/{job_id}", response_class=HTMLResponse, summary="Viewer: a job's plan")
-    def viewer_job(job_id: str) -> HTMLResponse:
+    def viewer_job(job_id: Annotated[int, PagePath(ge=1, le=MAX_PAGE_ID)]) -> HTMLResponse:
         return page(f"tilt · job {job_id}")
 
     return router

@@ -1,6 +1,6 @@
 """The published contract holds: schemathesis, driven by /openapi.json, against the app served by uvicorn.
 
-Every operation gets a bounded number of generated requests (valid and
+Every operation, the viewer's pages included, gets a bounded number of generated requests (valid and
 invalid ones, plus schemathesis' coverage cases: boundaries, missing
 parameters, unexpected methods). A server error, an answer outside the
 documented status codes, headers or schemas, invalid data accepted, or an
@@ -36,8 +36,9 @@ EXAMPLES = 60
 
 
 _DIR = Path(tempfile.mkdtemp(prefix="tilt-contract-"))
+# the viewer runs too: its page routes are part of the document and are fuzzed with the rest
 APP = create_app(make_settings(_DIR / "tilt.db", max_side=64, max_tiles=50, max_moves=500, max_timeout=30,
-                               create_rate=0, max_active_jobs=0))
+                               create_rate=0, max_active_jobs=0, viewer=True, viewer_port=free_port()))
 CONFIG = schemathesis.Config.from_dict({
     "checks": {"positive_data_acceptance": {"expected-statuses": ["2xx", "3xx", "401", "403", "404", "409", "422",
                                                                   "429"]}},
@@ -100,6 +101,14 @@ def test_allow_lists_every_method_of_the_path() -> None:
     assert r.status_code == 405 and r.headers["allow"] == "GET, DELETE, OPTIONS"
     assert r.json()["field"] == "method" and "allowed: GET, DELETE, OPTIONS" in r.json()["problem"]
     assert httpx.delete(f"{URL}/api/jobs").headers["allow"] == "GET, POST, OPTIONS"
+
+
+def test_the_viewer_pages_are_in_the_document_and_take_ids_alone() -> None:
+    paths = httpx.get(f"{URL}/openapi.json").json()["paths"]
+    assert {"/viewer/board/{board_id}", "/viewer/job/{job_id}"} <= set(paths)
+    r = httpx.get(f"{URL}/viewer/job/%C2%B6%1F%C3%B7%0E%F1%8C%BB%9B%5CH")  # once a 500: a backslash in the title
+    assert r.status_code == 422 and r.json()["field"] == "job_id", r.text
+    assert httpx.get(f"{URL}/viewer/board/1").status_code == 200
 
 
 def test_numbers_the_store_cannot_hold_are_422() -> None:
