@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
+import signal
 import time
+
+from tiltcore.runs.child import die_with_parent
+
+
+def owned() -> None:
+    """``preexec_fn`` of a test's child process: it gets SIGTERM once the test run ends, however it ends
+    (a killed pytest included), and its own children go with it, so an interrupted run leaves nothing."""
+    die_with_parent(signal.SIGTERM)
 
 
 def process_gone(pid: int, timeout: float = 10.0) -> bool:

@@ -15,6 +15,7 @@ from typing import Iterator
 
 import pytest
 
+from procs import owned
 from tiltcore import bench, cli, formats, generate, report
 from tiltcore.planners import base as planner_base
 
@@ -224,7 +225,7 @@ def test_a_sweep_on_a_dask_cluster_gives_the_same_rows(tiny_dir, tmp_path, clust
 def start_bench(args: list[str], log: Path) -> subprocess.Popen:
     with open(log, "wb") as f:
         return subprocess.Popen([sys.executable, "-m", "tiltcore.cli", "bench", *args], stdout=f, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, cwd=REPO)
+                                stdin=subprocess.DEVNULL, cwd=REPO, preexec_fn=owned)
 
 
 def wait_rows(out: Path, proc: subprocess.Popen, at_least: int, timeout: float = 120.0) -> None:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 from differential import observe
+from procs import owned
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -31,7 +32,7 @@ class PythonSide:
         env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
         self.proc = subprocess.Popen(
             [sys.executable, str(HERE / "differential.py")], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-            text=True, env=env, start_new_session=True,
+            text=True, env=env, start_new_session=True, preexec_fn=owned,
         )
 
     def observe(self, seed: int) -> dict:

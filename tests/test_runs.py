@@ -170,3 +170,25 @@ def test_an_outcome_survives_a_round_trip_through_a_dict(launcher, tiny):
     out = run(tiny, "bfs", 10, launcher=launcher)
     back = RunOutcome.from_dict(out.to_dict())
     assert back == out and isinstance(back.status, Status)
+
+
+def test_a_killed_test_run_leaves_no_child_behind(tmp_path) -> None:
+    # a stand-in for pytest starts a child the way the tests start theirs, then dies of SIGKILL
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent("""
+        import subprocess, sys, time
+        sys.path.insert(0, sys.argv[1])
+        from procs import owned
+        child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"], preexec_fn=owned)
+        print(child.pid, flush=True)
+        time.sleep(600)
+    """)
+    runner = subprocess.Popen([sys.executable, "-c", script, str(Path(__file__).resolve().parent)],
+                              stdout=subprocess.PIPE, text=True)
+    child = int(runner.stdout.readline())
+    runner.send_signal(signal.SIGKILL)
+    runner.wait(10)
+    assert process_gone(child)

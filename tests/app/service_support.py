@@ -35,7 +35,7 @@ warnings.filterwarnings("ignore", message=".*httpx.*", category=UserWarning)
 from fastapi.testclient import TestClient  # noqa: E402
 
 from app.main import create_app  # noqa: E402
-from procs import process_gone  # noqa: E402,F401
+from procs import owned, process_gone  # noqa: E402,F401
 from app.settings import Settings  # noqa: E402
 
 INSTANCES = REPO / "bench" / "instances"
@@ -167,7 +167,7 @@ class LiveServer:
                    TILT_PLANNER_MODULES=PLUGIN, PYTHONPATH=path)
         out = open(self.log, "ab")
         self.proc = subprocess.Popen([sys.executable, "-m", "tiltcore.cli", "serve"], env=env, cwd=REPO,
-                                     stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+                                     stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=owned)
         out.close()
         end = time.monotonic() + timeout
         while time.monotonic() < end:

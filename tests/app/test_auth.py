@@ -21,7 +21,7 @@ from app.auth import RedactTokens, TokenFileError, Tokens, load_tokens, parse_to
 from app.main import create_app, open_door, serve
 from app.settings import Settings
 from app.store import MIGRATIONS, Store
-from service_support import HERE, REPO, create_board, free_port, make_settings, tiny_doc
+from service_support import HERE, REPO, create_board, free_port, make_settings, owned, tiny_doc
 
 READ = "read-token-0123456789"
 WRITE = "write-token-0123456789"
@@ -189,7 +189,8 @@ def _serve(tmp_path: Path, **env: str) -> subprocess.Popen:
         if key not in env:
             full.pop(key, None)
     return subprocess.Popen([sys.executable, "-m", "tiltcore.cli", "serve"], env=full, cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
+                            preexec_fn=owned)
 
 
 def test_tilt_serve_refuses_an_open_door(tmp_path: Path) -> None:

@@ -28,11 +28,15 @@ STOP_POLL = 0.02
 _PR_SET_PDEATHSIG = 1
 
 
-def _set_pdeathsig() -> None:
-    """Ask Linux to kill this process when its parent dies (no-op elsewhere)."""
+def die_with_parent(sig: int = signal.SIGKILL) -> None:
+    """Ask Linux to send this process ``sig`` when the thread that started it ends (no-op elsewhere).
+
+    Run it first thing in a child (or as a ``preexec_fn``): a child whose
+    owner is killed then goes too, instead of living on unowned.
+    """
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        libc.prctl(_PR_SET_PDEATHSIG, sig, 0, 0, 0)
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         pass
 
@@ -52,7 +56,7 @@ def launcher_main(argv: list[str]) -> None:
     fd, owner, warm, nice = int(argv[0]), int(argv[1]), argv[2] == "1", int(argv[3])
     preload = [m for m in (argv[4] if len(argv) > 4 else "").split(",") if m]
     sock = socket.socket(fileno=fd)
-    _set_pdeathsig()
+    die_with_parent()
     if os.getppid() != owner:
         os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when we stop
@@ -135,7 +139,7 @@ def _child_main(fd: int, launcher: int) -> None:
     code = 0
     conn: Connection | None = None
     try:
-        _set_pdeathsig()
+        die_with_parent()
         if os.getppid() != launcher:
             os._exit(3)
         signal.signal(signal.SIGINT, signal.SIG_DFL)
