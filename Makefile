@@ -15,13 +15,14 @@ $(BASE): pyproject.toml $(LOCK)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q -c $(LOCK) --upgrade pip
 	$(PY) -m pip install -q -c $(LOCK) -e .
-	$(PY) -m tiltcore.warm
 	touch $@
 
 $(TEST): $(BASE)
 	$(PY) -m pip install -q -c $(LOCK) -e '.[test]'
 	touch $@
 
+# the service answers at once; on the first run its workers compile the
+# kernels in the background (the log and /api/health say how far they are)
 run: $(BASE)
 	$(VENV)/bin/tilt serve
 

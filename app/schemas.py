@@ -255,6 +255,8 @@ class Health(BaseModel):
     uptime_s: float
     database: dict[str, Any]
     executor: dict[str, Any]
+    kernels: str = Field("ready", description="`ready`, or how far the workers are in loading (on a fresh install: "
+                         "compiling) the planners' kernels; queued jobs wait for them with phase `compiling`")
     jobs: dict[str, int]
     limits: dict[str, Any]
     auth: Literal["tokens", "none"] = Field("none", description="`tokens`: every other /api route needs a token")

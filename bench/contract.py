@@ -47,7 +47,9 @@ def free_port() -> int:
 def start_service(tmp: Path, token: str) -> tuple[subprocess.Popen, str]:
     (tmp / "tokens").write_text(f"contract admin {token}\n")
     port = free_port()
-    env = dict(os.environ, TILT_DB=str(tmp / "tilt.db"), TILT_VIEWER="0", TILT_HOST="127.0.0.1", TILT_PORT=str(port),
+    # the viewer runs too, so its pages are in the document and fuzzed with the rest
+    env = dict(os.environ, TILT_DB=str(tmp / "tilt.db"), TILT_VIEWER="1", TILT_VIEWER_PORT=str(free_port()),
+               TILT_HOST="127.0.0.1", TILT_PORT=str(port),
                TILT_WORKERS="2", TILT_API_TOKENS=str(tmp / "tokens"), TILT_MAX_TIMEOUT="30",
                TILT_CREATE_RATE="0", TILT_MAX_ACTIVE_JOBS="0", PYTHONPATH=str(REPO))
     log = open(tmp / "serve.log", "wb")

@@ -15,3 +15,29 @@ def test_warming_auto_leaves_plugin_planners_alone() -> None:
     assert "test-sleep" in planners.names()
     assert warm(["auto"]) >= 0
     assert warm() >= 0
+
+
+def test_warming_says_how_far_it_is_once_it_takes_long(monkeypatch) -> None:
+    from tiltcore import warm as warm_module
+
+    lines, seen = [], []
+    assert warm(["bfs", "ggd"], say=lines.append, progress=lambda k, n, name: seen.append((k, n, name))) >= 0
+    assert seen == [(1, 2, "bfs"), (2, 2, "ggd")] and lines == []  # cached kernels load at once: nothing to say
+    monkeypatch.setattr(warm_module, "SLOW", 0.0)  # as if every planner took long to compile
+    warm(["bfs", "ggd"], say=lines.append)
+    assert lines[0].startswith("compiling kernels for 2 planner(s)")
+    assert [line.split(" (")[0] for line in lines[1:]] == ["compiling kernels: 1/2 planners ready",
+                                                           "compiling kernels: 2/2 planners ready"]
+
+
+def test_a_queued_job_waits_in_phase_compiling_while_the_kernels_compile() -> None:
+    from types import SimpleNamespace
+
+    from app.api.jobs import _waiting
+
+    def ctx(kernels: str) -> SimpleNamespace:
+        return SimpleNamespace(executor=SimpleNamespace(stats=lambda: {"kernels": kernels}))
+
+    assert _waiting({"status": "queued"}, ctx("compiling: 3 of 9 planners ready"))["phase"] == "compiling"
+    assert _waiting({"status": "queued"}, ctx("ready")) is None
+    assert _waiting({"status": "running"}, ctx("loading")) is None

@@ -302,9 +302,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
         # compile or load the kernels before the planner's clock starts
         from .warm import warm
 
-        took = warm([args.planner])
-        if took > 2 and not args.quiet:
-            print(f"tilt: kernels compiled in {took:.0f} s (once per install)", file=sys.stderr)
+        def say(line: str) -> None:
+            if not args.quiet:
+                print(f"tilt: {line}", file=sys.stderr, flush=True)
+
+        took = warm([args.planner], say=say)
+        if took > 2:
+            say(f"kernels compiled in {took:.0f} s (once per install)")
     line = ProgressLine(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     try:
         result = planners.solve(

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from .model import Board, GlueRules, Instance, Tile
 
@@ -23,13 +25,22 @@ def tiny_instances() -> tuple[Instance, Instance]:
     return free, seeded
 
 
-def warm(names: Iterable[str] | None = None) -> float:
+#: Seconds of warming after which it is taken for compiling and said so: loading cached kernels takes well under one.
+SLOW = 2.0
+#: Told each planner warmed: how many are, of how many, and the one just warmed.
+ProgressFn = Callable[[int, int, str], None]
+
+
+def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None = None,
+         progress: ProgressFn | None = None) -> float:
     """Run planners (every built-in one by default) on the tiny instances they take.
 
     Returns the seconds it took: compiling on a fresh install, loading the
     cached kernels afterwards. ``auto`` runs the others, so it warms every
     built-in planner; plugins' planners only when named, since nothing
-    promises that one keeps its deadline.
+    promises that one keeps its deadline. Once warming has taken SLOW
+    seconds (so it compiles), ``say`` is told so, and then how far it is
+    after each planner; ``progress`` hears of every planner.
     """
     from . import planners
 
@@ -38,12 +49,42 @@ def warm(names: Iterable[str] | None = None) -> float:
     names = list(names)
     free, seeded = tiny_instances()
     start = time.perf_counter()
-    for name in names:
-        spec = planners.get(name)
-        for inst in (seeded,) if spec.needs_seed else (free, seeded):
-            planners.solve(inst, name, timeout=60)
+    said = _Intro(say, len(names))
+    timer = threading.Timer(SLOW, said)
+    timer.daemon = True
+    timer.start()
+    try:
+        for k, name in enumerate(names, 1):
+            spec = planners.get(name)
+            for inst in (seeded,) if spec.needs_seed else (free, seeded):
+                planners.solve(inst, name, timeout=60)
+            if progress is not None:
+                progress(k, len(names), name)
+            took = time.perf_counter() - start
+            if say is not None and took >= SLOW:
+                said()
+                say(f"compiling kernels: {k}/{len(names)} planners ready ({name}, {took:.0f} s)")
+    finally:
+        timer.cancel()
     return time.perf_counter() - start
 
 
+class _Intro:
+    """Says once that the kernels are being compiled (from the timer or the loop, whichever is first)."""
+
+    def __init__(self, say: Callable[[str], None] | None, count: int):
+        self.say, self.count = say, count
+        self._lock = threading.Lock()
+        self._done = False
+
+    def __call__(self) -> None:
+        with self._lock:
+            if self._done or self.say is None:
+                return
+            self._done = True
+        self.say(f"compiling kernels for {self.count} planner(s): once after an install or a change to the engine,"
+                 " a few minutes on one core")
+
+
 if __name__ == "__main__":
-    print(f"tilt: kernels ready ({warm():.1f} s)")
+    print(f"tilt: kernels ready ({warm(say=lambda line: print(f'tilt: {line}', file=sys.stderr, flush=True)):.1f} s)")

@@ -31,6 +31,8 @@ async def health(ctx: Ctx) -> JSONResponse:
         "uptime_s": round(time.time() - ctx.started, 3),
         "database": {"ok": db_ok, "path": str(s.db), "schema_version": SCHEMA_VERSION},
         "executor": executor,
+        # the run launcher loads (on a fresh install: compiles) every planner's kernels before it runs jobs
+        "kernels": executor.get("kernels") or ("ready" if executor.get("ready") else "waiting for the workers"),
         "jobs": jobs,
         "limits": {
             "max_side": s.max_side, "max_tiles": s.max_tiles, "max_body_bytes": s.max_body_bytes,

@@ -32,6 +32,14 @@ EVENT_POLL = 0.25
 KEEPALIVE = 10.0
 
 
+def _waiting(job: dict, ctx: Context) -> dict | None:
+    """A queued job's progress while the workers still compile their kernels: phase ``compiling``."""
+    if job["status"] != "queued":
+        return None
+    kernels = ctx.executor.stats().get("kernels", "ready")
+    return None if kernels == "ready" else {"phase": "compiling", "nodes": 0}
+
+
 def job_out(job: dict, ctx: Context, position: int | None = None) -> dict:
     jid = job["id"]
     result = job["result"]
@@ -54,7 +62,7 @@ def job_out(job: dict, ctx: Context, position: int | None = None) -> dict:
         "started": job["started"],
         "finished": job["finished"],
         "worker_pid": worker.get("pid") if job["status"] == "running" else None,
-        "progress": job["progress"],
+        "progress": job["progress"] or _waiting(job, ctx),
         "result": {k: result.get(k) for k in _SUMMARY_KEYS} if result else None,
         "viewer_url": ctx.links.job_url(jid),
         "links": {

@@ -16,6 +16,7 @@ import resource
 import select
 import signal
 import socket
+import sys
 import time
 from multiprocessing.connection import Connection
 
@@ -73,8 +74,14 @@ def launcher_main(argv: list[str]) -> None:
         # every built-in planner, however long compiling takes: a kernel left
         # cold compiles inside a run's deadline, and a run killed there never
         # writes it to the cache, so every later run would compile it again
+        def told(k: int, n: int, name: str) -> None:
+            sock.send(pickle.dumps(("warming", k, n, name)))
+
+        def say(line: str) -> None:
+            print(f"tilt: {line}", file=sys.stderr, flush=True)
+
         try:
-            seconds = warm_up()
+            seconds = warm_up(say=say, progress=told)
         except Exception:  # a planner that cannot warm only starts slower
             pass
     for name in preload:

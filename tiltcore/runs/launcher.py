@@ -39,6 +39,8 @@ class Launcher:
         self.host = socket.gethostname()
         self.pid: int | None = None
         self.warm_seconds: float | None = None
+        #: ``(planners warmed, of how many)`` while the launcher warms up.
+        self.warming: tuple[int, int] | None = None
         self._proc: subprocess.Popen | None = None
         self._sock: socket.socket | None = None
         self._ready = False
@@ -98,6 +100,8 @@ class Launcher:
         if kind == "ready":
             self._ready = True
             self.warm_seconds = msg[2]
+        elif kind == "warming":
+            self.warming = (msg[1], msg[2])
         elif kind == "started":
             self._started[msg[1]] = msg[2]
         elif kind == "exit":
@@ -112,6 +116,14 @@ class Launcher:
         """True once the launcher has warmed up and accepts runs."""
         self.poll()
         return self._ready and not self._dead
+
+    @property
+    def kernels(self) -> str:
+        """``ready`` once the launcher has loaded (or compiled) every planner's kernels, else how far it is."""
+        if self.ready:
+            return "ready"
+        done, total = self.warming or (0, 0)
+        return f"compiling: {done} of {total} planners ready" if total else "loading"
 
     @property
     def alive(self) -> bool:

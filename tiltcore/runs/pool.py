@@ -185,7 +185,7 @@ class LocalPool:
 
     def stats(self) -> dict:
         return {"workers": self.workers, "running": len(self.runs), "ready": self.launcher.ready,
-                "launcher_pid": self.launcher.pid, "launcher_restarts": self.restarts}
+                "launcher_pid": self.launcher.pid, "launcher_restarts": self.restarts, "kernels": self.launcher.kernels}
 
 
 def run_all(
