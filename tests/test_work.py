@@ -106,3 +106,15 @@ def test_members_stopped_by_the_deadline_end_as_a_timeout(instances_dir) -> None
     inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")  # no member answers in seconds
     r = planners.solve(inst, "auto", timeout=3, options={"workers": 2})
     assert (r.status, r.capped) == ("timeout", True)
+
+
+def test_members_that_find_no_room_on_the_cluster_run_here_with_the_same_plan(instances_dir) -> None:
+    distributed = pytest.importorskip("distributed")
+    inst = formats.load(instances_dir / P1)
+    options = {"shorten": False}
+    local = planners.solve(inst, "auto", timeout=None, max_nodes=2_000_000, options=options)
+    with distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=":0") as empty:
+        remote = planners.solve(inst, "auto", timeout=120, max_nodes=2_000_000,
+                                options={**options, "dask": empty.scheduler_address})
+    assert remote.extra.get("dask") and not remote.capped
+    assert (remote.status, remote.moves, remote.nodes) == (local.status, local.moves, local.nodes)

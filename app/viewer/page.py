@@ -32,6 +32,8 @@ from fastapi import APIRouter, WebSocket
 from fastapi import Path as PagePath
 from fastapi.responses import HTMLResponse
 
+from ..api.deps import MAX_ID
+
 log = logging.getLogger("tilt.viewer")
 #: Largest scene message passed on (viser's own limit).
 MAX_MESSAGE = 50 * 2**20
@@ -63,10 +65,6 @@ _SCRIPT = """<script>
   });
 })();
 </script>"""
-
-
-#: The largest id a viewer page takes: what the store's ids go up to (a signed 64-bit integer).
-MAX_PAGE_ID = 2**63 - 1
 
 
 @lru_cache(maxsize=1)
@@ -195,11 +193,11 @@ def make_router(viewer_port: Callable[[], int | None]) -> APIRouter:
         return page("tilt viewer")
 
     @router.get("/viewer/board/{board_id}", response_class=HTMLResponse, summary="Viewer: one board")
-    def viewer_board(board_id: Annotated[int, PagePath(ge=1, le=MAX_PAGE_ID)]) -> HTMLResponse:
+    def viewer_board(board_id: Annotated[int, PagePath(ge=1, le=MAX_ID)]) -> HTMLResponse:
         return page(f"tilt · board {board_id}")
 
     @router.get("/viewer/job/{job_id}", response_class=HTMLResponse, summary="Viewer: a job's plan")
-    def viewer_job(job_id: Annotated[int, PagePath(ge=1, le=MAX_PAGE_ID)]) -> HTMLResponse:
+    def viewer_job(job_id: Annotated[int, PagePath(ge=1, le=MAX_ID)]) -> HTMLResponse:
         return page(f"tilt · job {job_id}")
 
     return router

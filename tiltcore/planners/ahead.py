@@ -30,7 +30,7 @@ WindowFn = Callable[[int, int, Limits], tuple[str, str, int, float]]
 
 
 @dataclass(frozen=True)
-class Outcome:
+class Window:
     """What a helper's search of one window gave, on a budget of ``budget`` nodes."""
 
     status: str
@@ -54,7 +54,7 @@ class Ahead:
     """Helpers searching ``spans`` (the windows of one pass, in walking order) from the last one back."""
 
     def __init__(self, search: WindowFn, spans: list[tuple[int, int]], helpers: int, budget: int, limits: Limits):
-        self.found: dict[int, Outcome] = {}
+        self.found: dict[int, Window] = {}
         self.conns: list[Connection] = []
         self.procs = []
         ctx = multiprocessing.get_context("fork")
@@ -69,7 +69,7 @@ class Ahead:
             self.conns.append(here)
             self.procs.append(proc)
 
-    def take(self, i: int) -> Outcome | None:
+    def take(self, i: int) -> Window | None:
         """The helpers' outcome of the window starting at ``i``, if one has come."""
         for conn in self.conns:
             try:
@@ -105,7 +105,7 @@ def _helper_main(conn: Connection, search: WindowFn, spans: list[tuple[int, int]
             if limits.check() is not None:
                 break
             status, moves, nodes, mb = search(i, j, limits.sub(budget))
-            conn.send((i, Outcome(status, moves, nodes, mb, budget)))
+            conn.send((i, Window(status, moves, nodes, mb, budget)))
     except (BrokenPipeError, OSError, MemoryError):
         pass
     finally:

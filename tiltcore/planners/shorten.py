@@ -217,14 +217,15 @@ class Shortener:
     def _window(self, states: np.ndarray, i: int, j: int, limits: Limits, ahead: Ahead | None) -> str | None:
         """:meth:`between` configurations ``i`` and ``j`` of the plan, from the helpers' outcome if it holds."""
         got = ahead.take(i) if ahead is not None else None
-        sub = limits.sub(self.window_nodes)
-        if got is None or not got.holds(int(sub.max_nodes)):
-            return self.between(states[i], states[j], j - i, limits)
-        sub.charge(got.nodes)
-        sub.note_mb(got.mb)
-        self.searches += 1
-        self.helped += 1
-        return self._accept(got.status, got.moves, j - i)
+        if got is not None:
+            sub = limits.sub(self.window_nodes)
+            if got.holds(int(sub.max_nodes)):
+                sub.charge(got.nodes)
+                sub.note_mb(got.mb)
+                self.searches += 1
+                self.helped += 1
+                return self._accept(got.status, got.moves, j - i)
+        return self.between(states[i], states[j], j - i, limits)
 
     def tail(self, moves: str, limits: Limits) -> str:
         """Replace the end of the plan by a shortest finish from a configuration before it."""
