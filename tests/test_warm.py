@@ -41,3 +41,9 @@ def test_a_queued_job_waits_in_phase_compiling_while_the_kernels_compile() -> No
     assert _waiting({"status": "queued"}, ctx("compiling: 3 of 9 planners ready"))["phase"] == "compiling"
     assert _waiting({"status": "queued"}, ctx("ready")) is None
     assert _waiting({"status": "running"}, ctx("loading")) is None
+
+
+def test_two_processes_warm_the_two_families_side_by_side() -> None:
+    seen = []
+    assert warm(["mmp", "bfs"], progress=lambda k, n, name: seen.append(name), processes=2) >= 0
+    assert seen == ["bfs", "mmp"]  # this process warms its own family first, then loads what the helper compiled

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import sys
 import threading
 import time
@@ -31,8 +33,13 @@ SLOW = 2.0
 ProgressFn = Callable[[int, int, str], None]
 
 
+#: Planners whose kernels share one compiled search loop: the goal "X assembled" on h_GD, and the
+#: other goals. Warmed in processes of their own (one family each), they compile side by side.
+FAMILIES = (("bfs", "gd", "ggd"), ("mmp", "mmpt", "dfp", "rrt"))
+
+
 def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None = None,
-         progress: ProgressFn | None = None) -> float:
+         progress: ProgressFn | None = None, processes: int = 1) -> float:
     """Run planners (every built-in one by default) on the tiny instances they take.
 
     Returns the seconds it took: compiling on a fresh install, loading the
@@ -40,21 +47,55 @@ def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None =
     built-in planner; plugins' planners only when named, since nothing
     promises that one keeps its deadline. Once warming has taken SLOW
     seconds (so it compiles), ``say`` is told so, and then how far it is
-    after each planner; ``progress`` hears of every planner.
+    after each planner; ``progress`` hears of every planner. With more
+    ``processes``, forked processes first warm the other FAMILIES beside
+    this one, which then loads what they compiled.
     """
     from . import planners
 
     if names is None or "auto" in names:
         names = [n for n in planners.names() if planners.get(n).fn.__module__.startswith(f"{__package__}.")]
     names = list(names)
-    free, seeded = tiny_instances()
     start = time.perf_counter()
+    beside = [[n for n in family if n in names] for family in FAMILIES[1:processes]]
+    helpers = [_fork_warm(family) for family in beside if family]
+    # this process warms its own family while the helpers warm theirs, then loads the rest
+    first = [n for n in names if n in FAMILIES[0]] if helpers else names
+    order = first + [n for n in names if n not in first]
+
+    def join() -> None:
+        for proc in helpers:
+            proc.join()
+
+    try:
+        _warm_each(order, say, progress, start, before_rest=(len(first), join))
+    finally:
+        join()
+    return time.perf_counter() - start
+
+
+def _fork_warm(names: list[str]) -> multiprocessing.Process:
+    """A forked process warming ``names`` (its kernels go to the shared cache)."""
+    proc = multiprocessing.get_context("fork").Process(target=_warm_each, args=(names, None, None, time.perf_counter()),
+                                                      daemon=True)
+    proc.start()
+    return proc
+
+
+def _warm_each(names: list[str], say: Callable[[str], None] | None, progress: ProgressFn | None,
+               start: float, before_rest: tuple[int, Callable[[], None]] | None = None) -> None:
+    """Warm ``names`` in turn; ``before_rest`` ``(k, wait)``: call ``wait`` before the k-th (from 0)."""
+    from . import planners
+
+    free, seeded = tiny_instances()
     said = _Intro(say, len(names))
     timer = threading.Timer(SLOW, said)
     timer.daemon = True
     timer.start()
     try:
         for k, name in enumerate(names, 1):
+            if before_rest is not None and k - 1 == before_rest[0]:
+                before_rest[1]()
             spec = planners.get(name)
             for inst in (seeded,) if spec.needs_seed else (free, seeded):
                 planners.solve(inst, name, timeout=60)
@@ -66,7 +107,6 @@ def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None =
                 say(f"compiling kernels: {k}/{len(names)} planners ready ({name}, {took:.0f} s)")
     finally:
         timer.cancel()
-    return time.perf_counter() - start
 
 
 class _Intro:
@@ -86,5 +126,14 @@ class _Intro:
                  " a few minutes on one core")
 
 
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 if __name__ == "__main__":
-    print(f"tilt: kernels ready ({warm(say=lambda line: print(f'tilt: {line}', file=sys.stderr, flush=True)):.1f} s)")
+    took = warm(say=lambda line: print(f"tilt: {line}", file=sys.stderr, flush=True), processes=cores())
+    print(f"tilt: kernels ready ({took:.1f} s)")

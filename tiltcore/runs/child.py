@@ -69,7 +69,7 @@ def launcher_main(argv: list[str]) -> None:
 
     seconds = 0.0
     if warm:  # before the plugins, which may be anything
-        from ..warm import warm as warm_up
+        from ..warm import cores, warm as warm_up
 
         # every built-in planner, however long compiling takes: a kernel left
         # cold compiles inside a run's deadline, and a run killed there never
@@ -81,7 +81,7 @@ def launcher_main(argv: list[str]) -> None:
             print(f"tilt: {line}", file=sys.stderr, flush=True)
 
         try:
-            seconds = warm_up(say=say, progress=told)
+            seconds = warm_up(say=say, progress=told, processes=cores())
         except Exception:  # a planner that cannot warm only starts slower
             pass
     for name in preload:
