@@ -123,7 +123,7 @@ class _Intro:
                 return
             self._done = True
         self.say(f"compiling kernels for {self.count} planner(s): once after an install or a change to the engine,"
-                 " a few minutes on one core")
+                 " a few minutes")
 
 
 def cores() -> int:
