@@ -138,6 +138,8 @@ class Instance:
 
     Validated on construction (:func:`validate`): bad fields raise
     :class:`InstanceError` naming the field and the problem.
+    A notebook shows an instance as its board's picture (the display hook is
+    attached by :mod:`tiltcore.render.notebook`; this module draws nothing).
 
     Parameters
     ----------

@@ -16,8 +16,9 @@ before it:
 - :mod:`.svg`: SVG pictures, written as text in cell units;
 - :mod:`.plans`: plans replayed into frames, and step ranges;
 - :mod:`.gif`: the streaming GIF encoder;
-- :mod:`.animation`: animations of plans as GIF or MP4;
-- :mod:`.output`: an image by format name, a file by its suffix.
+- :mod:`.video`: animations of plans as GIF or MP4 files;
+- :mod:`.output`: an image by format name, a file by its suffix;
+- :mod:`.notebook`: pictures a notebook shows by itself (:func:`animation`).
 
 Everything public is importable from here, as it was from the single
 module this package replaces.
@@ -25,9 +26,9 @@ module this package replaces.
 
 from __future__ import annotations
 
-from .animation import Progress, animation_bytes, animation_size, write_animation
 from .bonds import bond_flags, configuration
 from .gif import GifWriter
+from .notebook import Animation, animation
 from .output import board_image, render_file
 from .plans import Plan, check_range, frame_count, plan_of
 from .raster import (I_BACKGROUND, I_BOND, I_DONE, I_EDGE, I_FLOOR, I_GRID, I_HALO, I_SEED, I_TARGET_FILL,
@@ -36,6 +37,7 @@ from .style import (ANIMATION_WIDTH, BACKGROUND, BOND, DONE, EDGE, FLOOR, GLUE_P
                     IMAGE_WIDTH, MAX_CELL, MIN_CELL, RGB, SEED, TARGET_FILL, TARGET_LINE, TEXT, TILE_PALETTE, WALL,
                     Colours, RenderError, cell_size, palette_color)
 from .svg import board_svg
+from .video import Progress, animation_bytes, animation_size, write_animation
 
 __all__ = [
     # style
@@ -53,8 +55,10 @@ __all__ = [
     "Plan", "plan_of", "check_range", "frame_count",
     # gif
     "GifWriter",
-    # animation
+    # video
     "Progress", "animation_size", "write_animation", "animation_bytes",
     # output
     "board_image", "render_file",
+    # notebook
+    "Animation", "animation",
 ]

@@ -14,7 +14,7 @@ from typing import Sequence
 
 from ..model import Instance
 from ..moves import Move, expand
-from .animation import Progress, write_animation
+from .video import Progress, write_animation
 from .plans import check_range, plan_of
 from .raster import board_png
 from .style import RenderError

@@ -5,7 +5,7 @@ everything). :class:`Renderer` draws the board (walls, floor, target) once;
 each picture copies it and writes the tiles, rings and bonds with one
 fancy-indexed assignment each, and the caption from cached glyphs, so a
 picture costs about the same on a 120x120 board as on a small one. The GIF
-and MP4 writers (:mod:`.gif`, :mod:`.animation`) build on these arrays.
+and MP4 writers (:mod:`.gif`, :mod:`.video`) build on these arrays.
 """
 
 from __future__ import annotations
