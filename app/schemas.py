@@ -82,6 +82,11 @@ class BoardSummary(BaseModel):
     generator: dict | None = Field(None, description="generator parameters, for generated boards")
     origin: int | None = Field(None, description="the board an edited board was made from (editor boards only)")
     created: float = Field(description="seconds since the epoch")
+    best_length: int | None = Field(None, description="steps of the board's shortest kept plan (null: none yet)")
+    best_plan_id: int | None = Field(None, description="that plan's id (the oldest of the shortest)")
+    lower_bound: int | None = Field(None, description="no plan from the board's start is shorter: the best bound "
+                                    "any job proved (null: none yet)")
+    closed: bool = Field(False, description="the best plan meets the lower bound: it is known to be optimal")
     viewer_url: str
     links: dict[str, str]
 
@@ -125,6 +130,44 @@ class SimulateResponse(BaseModel):
     moves: str
     frames: list[Frame]
     assembled: bool = Field(description="whether the last frame shows the target assembled")
+
+
+# -- plans ----------------------------------------------------------------------------
+
+#: Characters of a plan's move script the service reads.
+PLAN_SCRIPT_CHARS = 1_000_000
+
+
+class PlanCreate(Strict):
+    moves: str = Field(max_length=PLAN_SCRIPT_CHARS, description="a move script, as `simulate` takes it; it is "
+                       "replayed from the board's start and kept as the steps that move something")
+    name: str | None = Field(None, max_length=200, description="what to call the plan")
+    source: Literal["upload", "viewer"] = Field("upload", description="`viewer`: tilted by hand in the viewer")
+
+
+class PlanSummary(BaseModel):
+    id: int
+    board_id: int
+    name: str | None
+    length: int = Field(description="steps, each moving something")
+    source: Literal["job", "upload", "viewer"] = Field(description="`job`: a solved job's plan, kept by itself")
+    planner: str | None = Field(None, description="the planner that found it (source `job`)")
+    job_id: int | None = Field(None, description="the job that found it (source `job`)")
+    token_name: str | None = Field(None, description="the token that sent it or its job (null without tokens)")
+    created: float = Field(description="seconds since the epoch")
+    links: dict[str, str]
+
+
+class PlanDetail(PlanSummary):
+    moves: str = Field(description="the steps over NESW")
+
+
+class PlanPage(BaseModel):
+    items: list[PlanSummary]
+    total: int
+    offset: int
+    limit: int
+    next: str | None = None
 
 
 # -- jobs -----------------------------------------------------------------------------

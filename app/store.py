@@ -21,74 +21,13 @@ from tiltcore import formats
 from tiltcore.model import Instance
 from tiltcore.result import JOB_ENDS, JOB_STATES
 
+from .migrations import MIGRATIONS
+
 #: Terminal job states; a job in one of them never changes again.
 FINAL = JOB_ENDS
 #: Times a job may start; one interrupted more often is failed ``interrupted``.
 MAX_ATTEMPTS = 2
 
-MIGRATIONS: list[str] = [
-    # 1: boards, jobs, progress snapshots
-    """
-    CREATE TABLE boards (
-        id INTEGER PRIMARY KEY AUTOINCREMENT,
-        created REAL NOT NULL,
-        name TEXT,
-        width INTEGER NOT NULL,
-        height INTEGER NOT NULL,
-        tiles INTEGER NOT NULL,
-        target_size INTEGER NOT NULL,
-        has_seed INTEGER NOT NULL,
-        source TEXT NOT NULL,
-        generator TEXT,
-        instance TEXT NOT NULL
-    );
-    CREATE TABLE jobs (
-        id INTEGER PRIMARY KEY AUTOINCREMENT,
-        board_id INTEGER NOT NULL REFERENCES boards(id) ON DELETE CASCADE,
-        planner TEXT NOT NULL,
-        timeout_s REAL NOT NULL,
-        max_nodes INTEGER,
-        options TEXT NOT NULL,
-        start TEXT,
-        status TEXT NOT NULL,
-        reason TEXT,
-        attempts INTEGER NOT NULL DEFAULT 0,
-        cancel_requested INTEGER NOT NULL DEFAULT 0,
-        created REAL NOT NULL,
-        started REAL,
-        finished REAL,
-        worker TEXT,
-        progress TEXT,
-        result TEXT
-    );
-    CREATE INDEX jobs_status ON jobs(status, id);
-    CREATE INDEX jobs_board ON jobs(board_id, id);
-    CREATE TABLE progress (
-        job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
-        at REAL NOT NULL,
-        nodes INTEGER,
-        frontier INTEGER,
-        best_h REAL,
-        elapsed REAL,
-        phase TEXT
-    );
-    CREATE INDEX progress_job ON progress(job_id, at);
-    """,
-    # 2: who submitted a job: the token's name (null without tokens) and the key fair use counts by
-    """
-    ALTER TABLE jobs ADD COLUMN token_name TEXT;
-    ALTER TABLE jobs ADD COLUMN owner TEXT;
-    CREATE INDEX jobs_owner ON jobs(owner, status);
-    """,
-    # 3: boards made in the viewer's editor name the board they were edited from
-    """
-    ALTER TABLE boards ADD COLUMN origin INTEGER;
-    """,
-    # 4: the length of the best plan so far in a progress snapshot (runs that improve a plan)
-    """
-    ALTER TABLE progress ADD COLUMN length INTEGER;
-    """,
-]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -216,7 +155,10 @@ class Store:
         self._remember(board_id, instance)
         return self.get_board(board_id)  # type: ignore[return-value]
 
-    _BOARD_COLS = "id, created, name, width, height, tiles, target_size, has_seed, source, generator, origin"
+    _BOARD_COLS = ("id, created, name, width, height, tiles, target_size, has_seed, source, generator, origin,"
+                   " lower_bound, (SELECT length FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1)"
+                   " AS best_length, (SELECT id FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1)"
+                   " AS best_plan_id")
 
     def get_board(self, board_id: int) -> dict | None:
         row = self.conn().execute(f"SELECT {self._BOARD_COLS} FROM boards WHERE id = ?", (board_id,)).fetchone()
@@ -226,6 +168,8 @@ class Store:
         d = dict(row)
         d["has_seed"] = bool(d["has_seed"])
         d["generator"] = _loads(d["generator"])
+        best, bound = d["best_length"], d["lower_bound"]
+        d["closed"] = best is not None and bound is not None and bound >= best
         return d
 
     def board_document(self, board_id: int) -> dict | None:
@@ -258,18 +202,84 @@ class Store:
             while len(self._instances) > 256:
                 self._instances.popitem(last=False)
 
-    def list_boards(self, offset: int, limit: int) -> tuple[list[dict], int]:
+    def list_boards(self, offset: int, limit: int, closed: bool | None = None) -> tuple[list[dict], int]:
+        """A page of boards, oldest first; ``closed``: only those whose best plan meets (or does not) its bound."""
         c = self.conn()
-        rows = c.execute(f"SELECT {self._BOARD_COLS} FROM boards ORDER BY id LIMIT ? OFFSET ?", (limit, offset)).fetchall()
-        total = c.execute("SELECT COUNT(*) FROM boards").fetchone()[0]
+        inner = f"SELECT {self._BOARD_COLS} FROM boards"
+        where = "" if closed is None else (
+            f"WHERE {'' if closed else 'NOT '}(best_length IS NOT NULL AND COALESCE(lower_bound, -1) >= best_length)")
+        rows = c.execute(f"SELECT * FROM ({inner}) {where} ORDER BY id LIMIT ? OFFSET ?", (limit, offset)).fetchall()
+        total = c.execute(f"SELECT COUNT(*) FROM ({inner}) {where}").fetchone()[0]
         return [self._board(r) for r in rows], int(total)
 
     def delete_board(self, board_id: int) -> bool:
-        """Delete a board and its jobs; True if it existed."""
+        """Delete a board, its jobs and its plans; True if it existed."""
         cur = self._write("DELETE FROM boards WHERE id = ?", (board_id,))
         with self._lock:
             self._instances.pop(board_id, None)
         return cur.rowcount > 0
+
+    # -- plans ---------------------------------------------------------------------
+    _PLAN_COLS = "id, board_id, created, name, length, source, planner, job_id, token_name"
+
+    def add_plan(self, board_id: int, moves: str, source: str, name: str | None = None,
+                 token_name: str | None = None, planner: str | None = None, job_id: int | None = None,
+                 conn: sqlite3.Connection | None = None) -> tuple[dict, bool]:
+        """Keep a replayed plan of a board; (its row, True) or, for moves kept already, (that row, False).
+
+        The caller has replayed ``moves`` (the steps, each of which moves
+        something) and seen them assemble the target: the store checks nothing.
+        """
+        def put(c: sqlite3.Connection) -> tuple[int, bool]:
+            cur = c.execute(
+                "INSERT OR IGNORE INTO plans (board_id, created, name, moves, length, source, planner, job_id,"
+                " token_name) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (board_id, time.time(), name, moves, len(moves), source, planner, job_id, token_name))
+            if cur.rowcount:
+                return int(cur.lastrowid), True
+            row = c.execute("SELECT id FROM plans WHERE board_id = ? AND moves = ?", (board_id, moves)).fetchone()
+            return int(row[0]), False
+
+        if conn is not None:
+            plan_id, new = put(conn)
+            return {"id": plan_id}, new
+        with self._tx() as c:
+            plan_id, new = put(c)
+        return self.get_plan(board_id, plan_id, moves=False), new  # type: ignore[return-value]
+
+    def get_plan(self, board_id: int, plan_id: int, moves: bool = True) -> dict | None:
+        """One plan of a board, with its ``moves`` unless asked not to."""
+        cols = self._PLAN_COLS + (", moves" if moves else "")
+        row = self.conn().execute(f"SELECT {cols} FROM plans WHERE id = ? AND board_id = ?",
+                                  (plan_id, board_id)).fetchone()
+        return dict(row) if row else None
+
+    def list_plans(self, board_id: int, offset: int, limit: int) -> tuple[list[dict], int]:
+        """A page of a board's plans, shortest first (the oldest first among equals), without their moves."""
+        c = self.conn()
+        rows = c.execute(f"SELECT {self._PLAN_COLS} FROM plans WHERE board_id = ? ORDER BY length, id LIMIT ? OFFSET ?",
+                         (board_id, limit, offset)).fetchall()
+        total = c.execute("SELECT COUNT(*) FROM plans WHERE board_id = ?", (board_id,)).fetchone()[0]
+        return [dict(r) for r in rows], int(total)
+
+    def delete_plan(self, board_id: int, plan_id: int) -> bool:
+        """Forget one plan of a board; True if it was there."""
+        return self._write("DELETE FROM plans WHERE id = ? AND board_id = ?", (plan_id, board_id)).rowcount > 0
+
+    def _keep_outcome(self, c: sqlite3.Connection, job_id: int, status: str, result: dict | None) -> None:
+        """What a finished job teaches about its board's start: its plan, if solved, and its lower bound."""
+        if not result:
+            return
+        job = c.execute("SELECT board_id, planner, start, token_name FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        if job is None or job["start"] is not None:  # a run from another start says nothing of the board's
+            return
+        bound = result.get("lower_bound")
+        if isinstance(bound, int) and not isinstance(bound, bool):
+            c.execute("UPDATE boards SET lower_bound = MAX(COALESCE(lower_bound, ?), ?) WHERE id = ?",
+                      (bound, bound, job["board_id"]))
+        if status == "solved" and result.get("verified") and isinstance(result.get("moves"), str):
+            self.add_plan(job["board_id"], result["moves"], "job", planner=job["planner"], job_id=job_id,
+                          token_name=job["token_name"], conn=c)
 
     # -- jobs ----------------------------------------------------------------------
     def add_job(
@@ -406,11 +416,14 @@ class Store:
     def finish_job(self, job_id: int, status: str, reason: str | None, result: dict | None) -> bool:
         """Record a job's end state; False if it had already ended (or is gone)."""
         assert status in FINAL, status
-        cur = self._write(
-            "UPDATE jobs SET status = ?, reason = ?, result = ?, finished = ?, worker = NULL"
-            " WHERE id = ? AND status IN ('queued', 'running')",
-            (status, reason, _dumps(result), time.time(), job_id),
-        )
+        with self._tx() as c:
+            cur = c.execute(
+                "UPDATE jobs SET status = ?, reason = ?, result = ?, finished = ?, worker = NULL"
+                " WHERE id = ? AND status IN ('queued', 'running')",
+                (status, reason, _dumps(result), time.time(), job_id),
+            )
+            if cur.rowcount:
+                self._keep_outcome(c, job_id, status, result)
         return cur.rowcount > 0
 
     def request_cancel(self, job_id: int) -> str | None:

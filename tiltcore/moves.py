@@ -213,3 +213,45 @@ def replay(instance: Instance, moves: list[Move], full_tilt: bool = False, first
         moved = sim.tilt(d) if (t or full_tilt) else sim.step(d)
         frames.append(sim.frame(moved))
     return frames
+
+
+class TooManySteps(ValueError):
+    """A plan whose moves, full tilts written out, take more than ``limit`` steps."""
+
+    def __init__(self, limit: int, move: int):
+        super().__init__(f"more than {limit} steps by move {move}")
+        self.limit = limit
+        self.move = move
+
+
+@dataclass(frozen=True)
+class Played:
+    """A plan as the simulator played it, in the form plans are kept and compared.
+
+    ``steps`` holds every step that moved something (a full tilt written out
+    as its steps, a step that moves nothing left out), so its length is the
+    plan's length as the planners count it; ``frame`` is the configuration
+    it leaves, and ``first_assembled`` the number of steps after which the
+    target first stood (None if it never did).
+    """
+
+    steps: str
+    frame: Frame
+    first_assembled: int | None
+
+
+def play_plan(instance: Instance, moves: list[Move], limit: int = DEFAULT_LIMIT) -> Played:
+    """Play ``moves`` from the instance's start, step by step; TooManySteps past ``limit`` steps."""
+    sim = Simulator(instance)
+    steps: list[str] = []
+    first = 0 if sim.assembled() else None
+    for k, (d, full) in enumerate(moves):
+        while sim.step(d):
+            steps.append(d)
+            if len(steps) > limit:
+                raise TooManySteps(limit, k)
+            if first is None and sim.assembled():
+                first = len(steps)
+            if not full:
+                break
+    return Played("".join(steps), sim.frame(), first)

@@ -78,12 +78,15 @@ def board_out(row: dict, ctx: Context) -> dict:
     return {
         **{k: row[k] for k in ("id", "name", "width", "height", "tiles", "target_size", "has_seed", "source", "generator", "created")},
         "origin": row.get("origin"),
+        **{k: row.get(k) for k in ("best_length", "best_plan_id", "lower_bound")},
+        "closed": bool(row.get("closed")),
         "viewer_url": ctx.links.board_url(bid),
         "links": {
             "self": f"/api/boards/{bid}",
             "instance": f"/api/boards/{bid}/instance",
             "simulate": f"/api/boards/{bid}/simulate",
             "jobs": f"/api/jobs?board_id={bid}",
+            "plans": f"/api/boards/{bid}/plans",
         },
     }
 
@@ -114,9 +117,13 @@ def apply_start(inst: Instance, tiles: list | None, field: str = "tiles") -> Ins
 def check_moves(moves: str, ctx: Context, tiles: int) -> list[Move]:
     if len(moves) > ctx.settings.max_moves:
         raise ApiError(422, "moves", f"{len(moves)} characters; at most {ctx.settings.max_moves}")
-    most = min(ctx.settings.max_moves, FRAME_BUDGET // max(1, tiles) - 1)
+    return expand_script(moves, min(ctx.settings.max_moves, FRAME_BUDGET // max(1, tiles) - 1))
+
+
+def expand_script(moves: str, most: int) -> list[Move]:
+    """A move script's moves (repeats like ``(NE)x5`` and full tilts like ``N*``), at most ``most``; 422 naming where it fails."""
     try:
-        return expand(moves, limit=most)  # a move script: repeats (Nx3, (NE)x5) and full tilts (N*)
+        return expand(moves, limit=most)
     except TooLong:
         raise ApiError(422, "moves", f"the moves expand to more than {most}; at most {most} on this board") from None
     except MoveError as e:
@@ -299,7 +306,7 @@ async def _load(ctx: Context, board_id: int) -> tuple[dict, Instance]:
 
 
 @router.delete("/{board_id}", status_code=204, responses=answers(404, 422), dependencies=[need("admin")],
-               summary="Delete a board and its jobs (running ones are cancelled; role admin)")
+               summary="Delete a board, its jobs and its plans (running jobs are cancelled; role admin)")
 def delete_board(board_id: BoardId, ctx: Ctx) -> Response:
     if ctx.store.get_board(board_id) is None:
         raise not_found("board_id", "board", board_id)
