@@ -357,6 +357,20 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return serve(host=args.host, port=args.port) or 0
 
 
+def _keep_plan(tilt, board_id: int, args: argparse.Namespace) -> int:
+    """``tilt submit --plan``: keep a plan of the new board and say how it stands against the board's record."""
+    script = Path(args.plan[1:]).read_text() if args.plan.startswith("@") else args.plan
+    plan = tilt.upload_plan(board_id, script, name=args.name)
+    board = tilt.board(board_id)
+    if args.json:
+        print(json.dumps({**plan.raw, "board": {k: board.raw.get(k) for k in
+                                                ("id", "best_length", "best_plan_id", "lower_bound", "closed")}}))
+        return 0
+    bound = f", none shorter than {board.lower_bound}" if board.lower_bound is not None else ""
+    print(f"plan {plan.id} of board {board_id}: {plan.length} step{'s' * (plan.length != 1)} (best known {board.best_length}{bound})")
+    return 0
+
+
 def cmd_submit(args: argparse.Namespace) -> int:
     """Send an instance to a running service, submit a job, and (with --wait) print its plan like ``solve``."""
     import os
@@ -370,6 +384,8 @@ def cmd_submit(args: argparse.Namespace) -> int:
     try:
         with Client(args.url, token=token or "") as tilt:
             board = tilt.create_board(path)
+            if args.plan is not None:
+                return _keep_plan(tilt, board.id, args)
             job = tilt.submit(board.id, planner=args.planner, timeout_s=args.timeout,
                               options={"improve": True} if args.improve else None)
             if not args.wait:
@@ -534,6 +550,9 @@ def build_parser() -> argparse.ArgumentParser:
     su.add_argument("--improve", action="store_true", help="auto: keep shortening the plan until the time limit")
     su.add_argument("--token", help="access token (default: the TILT_TOKEN environment variable)")
     su.add_argument("--json", action="store_true", help="print the result (or, without --wait, the job) as JSON")
+    su.add_argument("--plan", metavar="MOVES", help="instead of a job, keep this plan of the board (a move script,"
+                    " or @FILE holding one); the service replays it and refuses one that does not assemble")
+    su.add_argument("--name", help="with --plan: what to call the plan")
     su.set_defaults(fn=cmd_submit)
     return p
 

@@ -19,7 +19,7 @@ The package is split by concern, and everything public is importable from
 here:
 
 - :mod:`.errors`: :class:`ServiceError` and :func:`error_of`;
-- :mod:`.models`: the typed results (:class:`Board`, :class:`Job`, ...) and :data:`FINAL`;
+- :mod:`.models`: the typed results (:class:`Board`, :class:`Job`, :class:`Plan`, ...) and :data:`FINAL`;
 - :mod:`.calls`: every call, written once as a generator of requests;
 - :mod:`.events`: reading a job's server-sent event stream;
 - :mod:`.clients`: :class:`Client` and :class:`AsyncClient`, which send the requests.
@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from .clients import AsyncClient, Client
 from .errors import ServiceError, error_of
-from .models import FINAL, Board, Frame, Frames, Job, Page, Solution
+from .models import FINAL, Board, Frame, Frames, Job, Page, Plan, Solution
 
-__all__ = ["Client", "AsyncClient", "ServiceError", "Board", "Job", "Solution", "Frame", "Frames", "Page",
+__all__ = ["Client", "AsyncClient", "ServiceError", "Board", "Job", "Plan", "Solution", "Frame", "Frames", "Page",
            "FINAL"]

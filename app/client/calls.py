@@ -16,7 +16,7 @@ from typing import Any, Generator, Mapping, Sequence
 import httpx
 
 from .errors import ServiceError
-from .models import Board, Frame, Frames, Job, Page, Solution, T, _build
+from .models import Board, Frame, Frames, Job, Page, Plan, Solution, T, _build
 
 
 @dataclass
@@ -57,6 +57,11 @@ def _board_body(source: Any, generate: Mapping[str, Any] | None, name: str | Non
     raise TypeError(f"cannot make a board of a {type(source).__name__}")
 
 
+def _page(body: dict, cls: type) -> Page:
+    """A listing's page, its items made ``cls``."""
+    return Page([_build(cls, b) for b in body["items"]], body["total"], body["offset"], body["limit"], body.get("next"))
+
+
 def _frames_of(body: dict) -> Frames:
     return _build(Frames, {**body, "frames": [_build(Frame, f) for f in body.get("frames", [])]})
 
@@ -88,14 +93,39 @@ class _Calls:
     def _boards(self, offset: int = 0, limit: int = 50) -> Op[Page]:
         """One page of boards, oldest first."""
         r = yield _Request("GET", "/api/boards", params={"offset": offset, "limit": limit})
-        body = r.json()
-        return Page([_build(Board, b) for b in body["items"]], body["total"], body["offset"], body["limit"],
-                    body.get("next"))
+        return _page(r.json(), Board)
 
     def _delete_board(self, board_id: int) -> Op[None]:
-        """Delete a board and its jobs (role admin)."""
+        """Delete a board, its jobs and its plans (role admin)."""
         yield _Request("DELETE", f"/api/boards/{int(board_id)}", ok=(204,))
         return None
+
+    def _records(self, closed: bool | None = None, offset: int = 0, limit: int = 50) -> Op[Page]:
+        """One page of boards with their best length, lower bound and ``closed``; ``closed`` filters."""
+        params: dict = {"offset": offset, "limit": limit}
+        if closed is not None:
+            params["closed"] = "true" if closed else "false"
+        r = yield _Request("GET", "/api/records", params=params)
+        return _page(r.json(), Board)
+
+    def _upload_plan(self, board_id: int, moves: str, name: str | None = None, source: str = "upload") -> Op[Plan]:
+        """Keep a plan of a board (a move script); the service replays it and refuses one that does not assemble.
+
+        Steps already kept for the board give the plan kept then.
+        """
+        body: dict = {"moves": moves, "source": source, **({"name": name} if name is not None else {})}
+        r = yield _Request("POST", f"/api/boards/{int(board_id)}/plans", json=body, ok=(200, 201))
+        return _build(Plan, r.json())
+
+    def _plans(self, board_id: int, offset: int = 0, limit: int = 50) -> Op[Page]:
+        """One page of a board's plans, shortest first (without their moves: :meth:`plan` has them)."""
+        r = yield _Request("GET", f"/api/boards/{int(board_id)}/plans", params={"offset": offset, "limit": limit})
+        return _page(r.json(), Plan)
+
+    def _plan(self, board_id: int, plan_id: int) -> Op[Plan]:
+        """One plan of a board, with its moves."""
+        r = yield _Request("GET", f"/api/boards/{int(board_id)}/plans/{int(plan_id)}")
+        return _build(Plan, r.json())
 
     def _simulate(self, board_id: int, moves: str, mode: str = "step", tiles: Sequence | None = None) -> Op[Frames]:
         """Play ``moves`` (``mode`` step or tilt) on a board, from ``tiles`` if given; every frame."""
@@ -134,9 +164,7 @@ class _Calls:
         if status is not None:
             params["status"] = [status] if isinstance(status, str) else list(status)
         r = yield _Request("GET", "/api/jobs", params=params)
-        body = r.json()
-        return Page([_build(Job, j) for j in body["items"]], body["total"], body["offset"], body["limit"],
-                    body.get("next"))
+        return _page(r.json(), Job)
 
     def _cancel(self, job_id: int) -> Op[Job]:
         """Cancel a queued or running job; the job after the request."""
@@ -181,6 +209,3 @@ def _most(e: ServiceError) -> int | None:
     except ValueError:
         return None
 
-
-_CALLS = ("health", "planners", "create_board", "board", "boards", "delete_board", "simulate", "submit", "job",
-          "jobs", "cancel", "solution", "frames")

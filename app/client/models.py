@@ -39,9 +39,31 @@ class Board:
     source: str = ""
     generator: dict | None = None
     created: float = 0.0
+    best_length: int | None = None
+    best_plan_id: int | None = None
+    lower_bound: int | None = None
+    closed: bool = False
     viewer_url: str = ""
     links: dict = field(default_factory=dict)
     instance: dict | None = None
+    raw: dict = field(default_factory=dict, repr=False)
+
+
+@dataclass
+class Plan:
+    """A plan a board keeps: ``moves`` over NESW (filled by :meth:`Client.plan` and uploads), where it came from."""
+
+    id: int
+    board_id: int
+    length: int = 0
+    name: str | None = None
+    source: str = ""
+    planner: str | None = None
+    job_id: int | None = None
+    token_name: str | None = None
+    created: float = 0.0
+    moves: str | None = None
+    links: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict, repr=False)
 
 

@@ -10,7 +10,7 @@ from typing import Iterator
 import httpx
 import pytest
 
-from app.client import AsyncClient, Board, Client, Frames, Job, ServiceError, Solution
+from app.client import AsyncClient, Board, Client, Frames, Job, Plan, ServiceError, Solution
 from service_support import LiveServer, tiny_doc
 from tiltcore.cli import main
 
@@ -69,6 +69,31 @@ def test_boards_jobs_and_plans(service: LiveServer, tiny_file: Path) -> None:
         with pytest.raises(ServiceError) as e:
             tilt.cancel(job.id)
         assert e.value.status == 409 and e.value.field == "status"
+
+
+def test_plans_and_records(service: LiveServer, tiny_file: Path, capsys: pytest.CaptureFixture) -> None:
+    with Client(service.url, token=WRITE) as tilt:
+        board = tilt.create_board(tiny_file)
+        kept = tilt.upload_plan(board.id, "S W N", name="round about")
+        assert isinstance(kept, Plan) and (kept.moves, kept.length, kept.name, kept.token_name) == ("SWN", 3, "round about", "writer")
+        assert tilt.upload_plan(board.id, "SWN").id == kept.id
+        with pytest.raises(ServiceError) as e:
+            tilt.upload_plan(board.id, "E")
+        assert (e.value.status, e.value.field) == (422, "moves") and "not assembled" in e.value.problem
+        tilt.wait(tilt.submit(board.id, planner="bfs", timeout_s=20).id, timeout=120)
+        page = tilt.plans(board.id)
+        assert [(p.length, p.source, p.planner) for p in page.items] == [(1, "job", "bfs"), (3, "upload", None)]
+        assert tilt.plan(board.id, page.items[0].id).moves == "W"
+        got = tilt.board(board.id)
+        assert (got.best_length, got.best_plan_id, got.lower_bound, got.closed) == (1, page.items[0].id, 1, True)
+        assert board.id in [b.id for b in tilt.records(closed=True, limit=500).items]
+        assert board.id not in [b.id for b in tilt.records(closed=False, limit=500).items]
+    assert main(["submit", str(tiny_file), "--url", service.url, "--token", WRITE, "--plan", "NW", "--name", "mine"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("plan ") and line.endswith(": 1 step (best known 1)"), line
+    assert main(["submit", str(tiny_file), "--url", service.url, "--token", WRITE, "--plan", "E", "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("tilt submit: ") and "moves" in err and err.count("\n") == 1
 
 
 def test_errors_carry_status_field_and_problem(service: LiveServer) -> None:
