@@ -21,7 +21,7 @@ from typing import Any, AsyncIterator
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
-from . import __version__
+from . import __version__, schemas
 from .api import api
 from .api.deps import Context, ViewerLinks
 from .auth import AuthGate, RedactTokens, Tokens, load_tokens
@@ -238,6 +238,7 @@ def _state_limits(spec: dict, s: Settings) -> None:
     cells(prop("JobCreate", "tiles"))
     cells(prop("SimulateRequest", "tiles"))
     prop("SimulateRequest", "moves")["maxLength"] = s.max_moves
+    prop("PlanCreate", "moves")["maxLength"] = schemas.plan_chars(s.max_body_bytes)
     prop("GenerateParams", "size")["maximum"] = s.max_side
     prop("GenerateParams", "target_size")["maximum"] = s.max_tiles
     prop("GenerateParams", "extra")["maximum"] = max(0, s.max_tiles - 1)

@@ -138,6 +138,15 @@ class SimulateResponse(BaseModel):
 PLAN_SCRIPT_CHARS = 1_000_000
 
 
+def plan_chars(max_body_bytes: int) -> int:
+    """Most characters of a plan's moves that fit in a body of ``max_body_bytes`` however they are written.
+
+    JSON may spell a character in up to 12 bytes (an escaped surrogate pair);
+    4 KiB are left for the rest of the body.
+    """
+    return max(1, min(PLAN_SCRIPT_CHARS, (max_body_bytes - 4096) // 12))
+
+
 class PlanCreate(Strict):
     moves: str = Field(max_length=PLAN_SCRIPT_CHARS, description="a move script, as `simulate` takes it; it is "
                        "replayed from the board's start and kept as the steps that move something")

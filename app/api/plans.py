@@ -79,6 +79,9 @@ def check_plan(inst: Instance, moves: str) -> str:
     summary="Keep a plan of the board after replaying it from its start (role write)",
 )
 def upload_plan(board_id: BoardId, body: schemas.PlanCreate, response: Response, ctx: Ctx, caller: Creator) -> dict:
+    most = schemas.plan_chars(ctx.settings.max_body_bytes)
+    if len(body.moves) > most:
+        raise ApiError(422, "moves", f"{len(body.moves)} characters; at most {most} (repeats like Nx20 shorten a script)")
     _row, inst = load_board(ctx, board_id, "board_id")
     steps = check_plan(inst, body.moves)
     row, new = ctx.store.add_plan(board_id, steps, body.source, name=body.name, token_name=caller.name)

@@ -104,6 +104,22 @@ class ServiceClient:
         """A solved job's plan drawn by the service as ``gif`` or ``mp4``."""
         return self._get(f"/api/jobs/{_id(job_id)}/animation", {"format": fmt, "fps": fps})
 
+    def record(self, board_id: str) -> dict:
+        """The service's record of a board (best plan, lower bound, ...), its instance left unread."""
+        return self.client.board(_id(board_id)).raw
+
+    def upload_plan(self, board_id: str, moves: str, name: str | None = None) -> dict:
+        """Keep the steps tilted by hand as a plan of the board; the service replays them first."""
+        return self.client.upload_plan(_id(board_id), moves, name=name, source="viewer").raw
+
+    def plans(self, board_id: str, most: int = 200) -> list[dict]:
+        """The board's shortest ``most`` plans, shortest first (without their moves)."""
+        return [p.raw for p in self.client.plans(_id(board_id), limit=most).items]
+
+    def plan(self, board_id: str, plan_id: str) -> dict:
+        """One plan of the board, with its moves."""
+        return self.client.plan(_id(board_id), _id(plan_id)).raw
+
     def solved_jobs(self, board_id: str, most: int = 200) -> list[dict]:
         """The solved jobs of a board, newest first."""
         page = self.client.jobs(board_id=_id(board_id), status="solved", limit=most)

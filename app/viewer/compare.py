@@ -1,9 +1,11 @@
-"""The "Compare plans" folder of one tab: two solved jobs of one board side by side on one timeline.
+"""The "Compare plans" folder of one tab: two plans of one board side by side on one timeline.
 
-:class:`ComparePanel` takes the tab's board off the scene, draws the board
-twice (the second one east of the first), one plan on each, and plays both
-on one slider; each plan stops at its own end. It knows its tab only
-through :class:`~app.viewer.host.PanelHost`.
+:class:`ComparePanel` offers the board's kept plans (shortest first: those
+solved jobs found, uploaded ones, those saved from tilting by hand) and the
+solved jobs that started elsewhere; it takes the tab's board off the scene,
+draws the board twice (the second one east of the first), one plan on each,
+and plays both on one slider; each plan stops at its own end. It knows its
+tab only through :class:`~app.viewer.host.PanelHost`.
 """
 
 from __future__ import annotations
@@ -28,8 +30,23 @@ if TYPE_CHECKING:
 COMPARE_GAP = 2.0
 
 
+def plan_choice(plan: dict) -> dict:
+    """A kept plan as the dropdowns offer it: its key, label and who made it."""
+    who = plan.get("planner") or plan.get("name") or plan.get("source")
+    origin = f"job {plan['job_id']}" if plan.get("job_id") else plan.get("source")
+    return {"key": f"plan:{plan['id']}", "title": f"plan {plan['id']}", "who": who, "job_id": plan.get("job_id"),
+            "label": f"plan {plan['id']}: {plan.get('length')} steps, {who} ({origin})"}
+
+
+def job_choice(job: dict) -> dict:
+    """A solved job from a start of its own (its plan is no plan of the board's start)."""
+    length = (job.get("result") or {}).get("length")
+    return {"key": f"job:{job['id']}", "title": f"job {job['id']}", "who": job.get("planner"), "job_id": job["id"],
+            "label": f"job {job['id']}: {job.get('planner')}, {length} steps, from its own start"}
+
+
 class ComparePanel:
-    """The "Compare plans" folder: two solved jobs of one board played side by side on one timeline."""
+    """The "Compare plans" folder: two plans of one board played side by side on one timeline."""
 
     def __init__(self, session: "PanelHost", order: float):
         self.s = session
@@ -38,7 +55,7 @@ class ComparePanel:
         with self.folder:
             self.a = gui.add_dropdown("Plan A", ("(refresh)",))
             self.b = gui.add_dropdown("Plan B", ("(refresh)",))
-            self.group = gui.add_button_group("Jobs", ("Refresh jobs",))
+            self.group = gui.add_button_group("Plans", ("Refresh plans",))
             self.compare_button = gui.add_button("Compare plans", icon=viser.Icon.COLUMNS)
             self.play = gui.add_button("Play both", icon=viser.Icon.PLAYER_PLAY, visible=False)
             self.timeline_holder = gui.add_html("")
@@ -46,9 +63,9 @@ class ComparePanel:
             self.stop_button = gui.add_button("Stop comparing", visible=False)
         self.gui = gui
         self.timeline: Any = None
-        self._jobs: dict[str, str] = {}
+        self._choices: dict[str, dict] = {}
         self.tracks: list[PlanTrack] = []
-        self.jobs: list[dict] = []
+        self.picked: list[dict] = []
         self.scenes: list[BoardScene] = []
         self.labels: list[Any] = []
         self.index = 0
@@ -62,50 +79,51 @@ class ComparePanel:
         self.stop_button.on_click(lambda e: self.stop())
 
     def refresh(self) -> None:
-        """List the solved jobs of the open board."""
+        """List the open board's plans, and its solved jobs that started elsewhere."""
         if self.s.board_id is None:
             return
         try:
-            jobs = self.s.api.solved_jobs(self.s.board_id)
+            found = [plan_choice(p) for p in self.s.api.plans(self.s.board_id)]
+            found += [job_choice(j) for j in self.s.api.solved_jobs(self.s.board_id) if j.get("tiles")]
         except ServiceError as e:
             self.status.content = error_html(str(e))
             return
-        self._jobs = {}
-        for j in jobs:
-            length = (j.get("result") or {}).get("length")
-            label = f"job {j['id']}: {j.get('planner')}, {length} steps"
-            self._jobs[label] = str(j["id"])
-        labels = tuple(self._jobs) or ("(no solved jobs)",)
+        self._choices = {c["label"]: c for c in found}
+        labels = tuple(self._choices) or ("(no plans yet)",)
         self.a.options = labels
         self.b.options = labels
         if len(labels) > 1:
             self.a.value, self.b.value = labels[0], labels[1]
-        self.status.content = note_html(f"{len(self._jobs)} solved job{'s' * (len(self._jobs) != 1)} of this board.")
+        n = len(self._choices)
+        self.status.content = note_html(f"{n} plan{'s' * (n != 1)} of this board, shortest first.")
 
-    def compare(self, job_a: str | None = None, job_b: str | None = None) -> bool:
-        """Draw the two plans' boards side by side and put both on one timeline."""
+    def _track(self, base: Any, choice: dict) -> PlanTrack:
+        """The plan of a choice on its board: a kept plan from the start, a job's from its own start."""
+        kind, ident = choice["key"].split(":")
+        if kind == "plan":
+            job = str(choice["job_id"]) if choice["job_id"] else None
+            return PlanTrack.of(base, str(self.s.api.plan(self.s.board_id, ident).get("moves", "")), "", job)
+        sol = self.s.api.solution(ident)
+        start = sol.get("tiles") or self.s.api.job(ident).get("tiles")
+        inst = base.with_positions([tuple(c) for c in start]) if start else base
+        return PlanTrack.of(inst, str(sol.get("moves", "")), "", ident)
+
+    def compare(self, first: str | None = None, second: str | None = None) -> bool:
+        """Draw the two plans' boards side by side and put both on one timeline (labels of the dropdowns by default)."""
         s = self.s
-        ja = job_a or self._jobs.get(str(self.a.value))
-        jb = job_b or self._jobs.get(str(self.b.value))
-        if ja is None or jb is None:
-            self.status.content = error_html("pick two solved jobs of this board (Refresh jobs lists them)")
+        picked = [self._choices.get(label or str(box.value)) for label, box in ((first, self.a), (second, self.b))]
+        if None in picked or s.board_id is None:
+            self.status.content = error_html("pick two plans of this board (Refresh plans lists them)")
             return False
         try:
-            base, _ = s.api.board(s.board_id) if s.board_id else (s.instance, {})
-            tracks, jobs = [], []
-            for jid in (ja, jb):
-                job = s.api.job(jid)
-                sol = s.api.solution(jid)
-                start = sol.get("tiles") or job.get("tiles")
-                inst = base.with_positions([tuple(c) for c in start]) if start else base
-                tracks.append(PlanTrack.of(inst, str(sol.get("moves", "")), "", jid))
-                jobs.append(job)
+            base, _ = s.api.board(s.board_id)
+            tracks = [self._track(base, c) for c in picked]
         except ServiceError as e:
             self.status.content = error_html(str(e))
             return False
         self.stop(reload=False)
         s.leave_board_view()
-        self.tracks, self.jobs, self.index, self.active = tracks, jobs, 0, True
+        self.tracks, self.picked, self.index, self.active = tracks, picked, 0, True
         w, h = base.board.width, base.board.height
         client = s.client
         for k, tr in enumerate(tracks):
@@ -173,10 +191,10 @@ class ComparePanel:
         self.play.label = "Pause" if self.playing else "Play both"
 
     def counters(self) -> list[str]:
-        """Each plan's counter: planner, step shown, length, and whether it has ended."""
+        """Each plan's counter: which plan, who made it, step shown, length, and whether it has ended."""
         out = []
-        for k, (t, job) in enumerate(zip(self.tracks, self.jobs)):
-            text = f"{'AB'[k]} · job {job.get('id')} · {job.get('planner')} · step {t.index} of {t.last}"
+        for k, (t, c) in enumerate(zip(self.tracks, self.picked)):
+            text = f"{'AB'[k]} · {c['title']} · {c['who']} · step {t.index} of {t.last}"
             if t.index >= t.last:
                 text += " · ended" + (", assembled" if t.frame.assembled else "")
             out.append(text)

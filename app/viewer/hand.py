@@ -1,8 +1,10 @@
-"""Tilting by hand in a tab: the tilt buttons, full tilt, undo, redo, reset and typed scripts.
+"""Tilting by hand in a tab: the tilt buttons, full tilt, undo, redo, reset, typed scripts, saved plans.
 
 :class:`HandTilting` adds the "Tilt by hand" folder to a tab. A step by hand
 starts from what the board shows, so tilting while a plan is shown carries on
-from the plan's playhead (the hand history is rebased there).
+from the plan's playhead (the hand history is rebased there). The steps so far
+can be kept as a plan of the board, and the step counter stands beside the
+board's record: the best known length and the bound no plan goes below.
 """
 
 from __future__ import annotations
@@ -10,8 +12,11 @@ from __future__ import annotations
 import html
 from typing import Any, Callable
 
+import viser
+
 from tiltcore.sim import MoveError
 
+from .api import ServiceError
 from .playback import Playback
 from .tracks import HandTrack, Transition
 
@@ -31,6 +36,10 @@ class HandTilting(Playback):
         self.moves_text = gui.add_text("Steps so far", "", hint="copy them, or type a script to replay it: "
                                        "NNE, (NESW)x5 repeats, N* tilts fully")
         self.hand_status = gui.add_html("")
+        self.plan_name = gui.add_text("Plan name", "", hint="what to call the plan when you save your steps")
+        self.save_plan_button = gui.add_button("Save my steps as a plan", icon=viser.Icon.DEVICE_FLOPPY,
+                                               hint="the service replays them and keeps them if they assemble the target")
+        self.save_plan_button.on_click(lambda e: self.save_plan())
         self.tilt_group.on_click(lambda e: self.tilt(e.target.value))
         self.history_group.on_click(lambda e: {"Undo": self.undo, "Redo": self.redo, "Reset": self.reset}[e.target.value]())
         self.full_tilt_box.on_update(lambda e: setattr(self, "full_tilt", bool(e.target.value)))
@@ -115,12 +124,45 @@ class HandTilting(Playback):
             self._enqueue(tr, 0.0, interrupt=True)
             self._refresh_hand()
 
+    def save_plan(self) -> dict | None:
+        """Keep the steps from the board's start to what it shows as a plan of the board; the plan kept, or None."""
+        with self.cond:
+            if self.hand is None or self.board_id is None or self.scene is None:
+                return None
+            board_id, path, name = self.board_id, self.shown_path(), str(self.plan_name.value).strip() or None
+            elsewhere = self.start is not None
+        if elsewhere:
+            self.hand_status.content = self._hand_status_html(
+                note="this board opened at a job's own start: plans count from the board's start")
+            return None
+        try:
+            plan = self.api.upload_plan(board_id, path, name)
+            record = self.api.record(board_id)
+        except ServiceError as e:  # a plan that does not assemble the target: the service says why
+            self.hand_status.content = self._hand_status_html(note=f"not saved: {e.problem}")
+            return None
+        with self.cond:
+            if self.board_id == board_id:
+                self.record = record
+            self.hand_status.content = self._hand_status_html(note=f"saved as plan {plan['id']} ({plan['length']} steps)")
+        return plan
+
+    def _record_text(self) -> str:
+        """`` · best known 21 · none shorter than 19`` from the board's record, if it has one (and the tab shows its start)."""
+        if self.start is not None:
+            return ""
+        best, bound = self.record.get("best_length"), self.record.get("lower_bound")
+        text = f" · best known {best}" if best is not None else ""
+        if bound is not None:
+            text += " · optimal" if self.record.get("closed") else f" · none shorter than {bound}"
+        return text
+
     def _hand_status_html(self, note: str = "") -> str:
         assert self.hand is not None
         entry = self.hand.current
         steps = len(entry.path)
         moves = self.hand.index
-        text = f"{steps} step{'s' * (steps != 1)}"
+        text = f"{steps} step{'s' * (steps != 1)}" + self._record_text()
         if moves:
             text += f" ({moves} move{'s' * (moves != 1)} here)"
         if entry.frame.assembled:

@@ -137,6 +137,7 @@ class Session(HandTilting, Solving):
             self.plan = None
             self.playing = False
             self.board_id = str(board_id)
+            self.record = record
             self.instance = instance
             if self.scene is not None:
                 self.scene.remove()

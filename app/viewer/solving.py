@@ -77,6 +77,8 @@ class Solving(Playback):
             return
         try:
             sol = self.api.solution(job_id)
+            if self.board_id is not None and not job.get("tiles"):  # the plan is one of the board's now
+                self.record = self.api.record(self.board_id)
             start = sol.get("tiles") or job.get("tiles")
             if start and not prefix:  # the job was given its own start positions
                 base = base.with_positions([tuple(c) for c in start])

@@ -40,6 +40,7 @@ class TabState:
         self.page: tuple[str, str] | None = None
         self.start: list | None = None  # a job's own start positions, when the board opened at them
         self.board_id: str | None = None
+        self.record: dict = {}  # the service's record of the board: best plan, lower bound, ...
         self.instance: Instance | None = None
         self.scene: BoardScene | None = None
         self.hand: HandTrack | None = None

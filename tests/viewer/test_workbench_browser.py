@@ -128,6 +128,36 @@ def test_export_gif_of_a_solved_job_has_a_frame_per_step_plus_one(service, tabs,
     assert Image.open(io.BytesIO(data)).tobytes() == Image.open(io.BytesIO(shown.content)).tobytes()
 
 
+def test_steps_tilted_by_hand_are_saved_as_a_plan_and_counted_against_the_record(service, tabs):
+    board = service.board(domino_doc("kept by hand"))
+    page, s = tabs.open_ok(board["viewer_url"])
+    button(page, "N").click()
+    control(page, "Full tilt").check()
+    wait_for(lambda: s.full_tilt, 5, "full tilt switched on")
+    button(page, "E").click()
+    wait_for(lambda: s.hand.current.path == "NEEEE" and s.hand.current.frame.assembled, 10, "the target by hand")
+    control(page, "Plan name").fill("up and over")
+    control(page, "Plan name").press("Enter")
+    wait_for(lambda: s.plan_name.value == "up and over", 5, "the name typed")
+    button(page, "Save my steps as a plan").click()
+    wait_for(lambda: "saved as plan" in s.hand_status.content, 15, "the plan saved")
+    plans = service.http.get(f"/boards/{board['id']}/plans").json()["items"]
+    assert [(p["length"], p["source"], p["name"]) for p in plans] == [(5, "viewer", "up and over")]
+    assert "5 steps · best known 5" in s.hand_status.content
+    wait_for(lambda: page.get_by_text("best known 5", exact=False).first.is_visible(), 10, "the record shown")
+
+    job = service.solved_job(board["id"])  # bfs: the optimum, kept as a plan, and proved no plan is shorter
+    page, s = tabs.open_ok(board["viewer_url"])
+    wait_for(lambda: page.get_by_text("0 steps · best known 4 · optimal", exact=False).first.is_visible(), 15,
+             "the best known length and its bound beside the step counter")
+    open_folder(page, "Compare plans")
+    button(page, "Refresh plans").click()
+    cmp = s.workbench.compare
+    wait_for(lambda: len(cmp._choices) == 2, 15, "the board's plans listed")
+    assert [c["who"] for c in cmp._choices.values()] == ["bfs", "up and over"]
+    assert list(cmp._choices.values())[0]["job_id"] == job["id"]
+
+
 def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
     board = service.board(domino_doc())
     a = service.solved_job(board["id"], "bfs")
@@ -139,21 +169,20 @@ def test_compare_plans_plays_two_jobs_on_one_timeline(service, tabs):
                  90, "the second job")
     page, s = tabs.open_ok(board["viewer_url"])
     open_folder(page, "Compare plans")
-    button(page, "Refresh jobs").click()
+    button(page, "Refresh plans").click()
     cmp = s.workbench.compare
-    wait_for(lambda: len(cmp._jobs) == 2, 15, "the board's solved jobs listed")
+    wait_for(lambda: len(cmp._choices) == 2, 15, "the board's plan and the job from elsewhere listed")
     button(page, "Compare plans").click()
     wait_for(lambda: cmp.active and len(cmp.scenes) == 2, 30, "the two plans side by side")
-    ids = [str(j["id"]) for j in cmp.jobs]
-    assert sorted(ids) == sorted([str(a["id"]), str(b["id"])])
+    assert sorted(c["job_id"] for c in cmp.picked) == sorted([a["id"], b["id"]])
     lengths = [t.last for t in cmp.tracks]
     assert cmp.scenes[1].offset >= cmp.scenes[0].instance.board.width  # the second board stands east of the first
     button(page, "Play both").click()
     wait_for(lambda: cmp.index == max(lengths) and not cmp.playing, 60, "both plans played to the end")
     assert all(t.index == t.last and t.frame.assembled for t in cmp.tracks)
     counters = cmp.counters()
-    for k, job in enumerate(cmp.jobs):
-        assert job["planner"] in counters[k] and f"of {lengths[k]}" in counters[k] and "ended" in counters[k]
+    for k, choice in enumerate(cmp.picked):
+        assert choice["who"] in counters[k] and f"of {lengths[k]}" in counters[k] and "ended" in counters[k]
     text = page.get_by_text("step", exact=False)
     assert text.count() > 0
     assert lengths[0] != lengths[1], lengths
