@@ -27,10 +27,11 @@ run: $(BASE)
 	$(VENV)/bin/tilt serve
 
 # kernels are compiled before the tests (a few seconds when they are): after
-# a pull that changed the engine, the live-service tests would wait for it
+# a pull that changed the engine, the live-service tests would wait for it;
+# the tests then run on every core, each core taking the next test as it frees
 test: $(TEST)
 	$(PY) -m tiltcore.warm
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist worksteal
 
 bench: $(BASE)
 	$(PY) bench/engine.py

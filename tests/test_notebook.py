@@ -60,3 +60,41 @@ def test_bad_format_is_a_render_error() -> None:
     with pytest.raises(render.RenderError) as e:
         render.animation(small(), "WN", format="bmp")
     assert e.value.field == "format"
+
+
+#: What a notebook cell runs: an instance and an animation handed to ``display``.
+CELL = """
+from tiltcore import formats, render
+inst = formats.loads({doc!r})
+display(inst)
+display(render.animation(inst, "WN"))
+"""
+
+
+def test_a_notebook_kernel_displays_an_instance_as_svg_and_an_animation_as_html() -> None:
+    manager = pytest.importorskip("jupyter_client.manager")
+    pytest.importorskip("ipykernel")
+    from tiltcore import formats
+
+    km, kc = manager.start_new_kernel(kernel_name="python3", startup_timeout=120)
+    try:
+        msg_id = kc.execute(CELL.format(doc=formats.dumps(small())))
+        shown, error = [], None
+        while True:
+            msg = kc.get_iopub_msg(timeout=120)
+            if msg["parent_header"].get("msg_id") != msg_id:
+                continue
+            kind, content = msg["msg_type"], msg["content"]
+            if kind == "display_data":
+                shown.append(content["data"])
+            elif kind == "error":
+                error = "\n".join(content["traceback"])
+            elif kind == "status" and content["execution_state"] == "idle":
+                break
+    finally:
+        kc.stop_channels()
+        km.shutdown_kernel(now=True)
+    assert error is None, error
+    assert len(shown) == 2
+    assert shown[0]["image/svg+xml"] == render.board_svg(small())
+    assert "data:image/gif;base64," in shown[1]["text/html"]

@@ -150,10 +150,12 @@ def test_steps_tilted_by_hand_are_saved_as_a_plan_and_counted_against_the_record
     page, s = tabs.open_ok(board["viewer_url"])
     wait_for(lambda: page.get_by_text("0 steps · best known 4 · optimal", exact=False).first.is_visible(), 15,
              "the best known length and its bound beside the step counter")
-    open_folder(page, "Compare plans")
-    button(page, "Refresh plans").click()
     cmp = s.workbench.compare
-    wait_for(lambda: len(cmp._choices) == 2, 15, "the board's plans listed")
+    open_folder(page, "Compare plans")
+    refresh = button(page, "Refresh plans")
+    wait_for(refresh.is_visible, 15, "the folder open")
+    refresh.click()
+    wait_for(lambda: len(cmp._choices) == 2, 30, "the board's plans listed")
     assert [c["who"] for c in cmp._choices.values()] == ["bfs", "up and over"]
     assert list(cmp._choices.values())[0]["job_id"] == job["id"]
 
