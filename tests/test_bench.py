@@ -39,7 +39,7 @@ def write_instances(folder: Path, specs: list[dict]) -> list[Path]:
 #: Small enough that every planner here solves them at once.
 TINY = [dict(size=8, target_size=2), dict(size=8, target_size=2, fixed=True), dict(size=9, target_size=3, glues=2)]
 #: Large enough that bfs and gd run into a short timeout (so a sweep can be caught midway).
-SLOW = [dict(size=30, target_size=5, extra=3, glues=2, seed=s) for s in (11, 12, 13, 14, 15)]
+SLOW = [dict(size=30, target_size=5, extra=3, glues=2, seed=s) for s in (11, 12, 13)]
 
 
 @pytest.fixture(scope="module")
@@ -249,7 +249,7 @@ def check_complete(out: Path, folder: Path, planners: list[str]) -> None:
 def test_a_sweep_killed_midway_resumes_without_duplicate_or_gap(slow_dir, tmp_path, how):
     out = tmp_path / "r.jsonl"
     planners = ["bfs", "gd"]
-    args = [str(slow_dir), "--planner", *planners, "--timeout", "1", "--grace", "1", "--workers", "1", "--out", str(out)]
+    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.5", "--grace", "1", "--workers", "1", "--out", str(out)]
     proc = start_bench(args, tmp_path / "first.log")
     wait_rows(out, proc, 2)
     proc.send_signal(how)
@@ -271,7 +271,7 @@ def test_a_sweep_killed_midway_resumes_without_duplicate_or_gap(slow_dir, tmp_pa
 def test_a_dask_sweep_interrupted_and_resumed_is_complete(slow_dir, tmp_path, cluster):
     out = tmp_path / "r.jsonl"
     planners = ["bfs", "gd"]
-    args = [str(slow_dir), "--planner", *planners, "--timeout", "1", "--grace", "1", "--dask", cluster, "--out", str(out)]
+    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.5", "--grace", "1", "--dask", cluster, "--out", str(out)]
     proc = start_bench(args, tmp_path / "first.log")
     wait_rows(out, proc, 2)
     proc.send_signal(signal.SIGINT)

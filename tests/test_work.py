@@ -62,11 +62,16 @@ def test_auto_plans_alike_by_its_time_limit_or_by_nodes_and_at_any_speed(instanc
         assert (other.moves, other.nodes) == (timed.moves, timed.nodes)
 
 
-def test_workers_give_the_plan_of_one_worker(instances_dir) -> None:
+@pytest.fixture(scope="module")
+def one_worker(instances_dir):
+    """``auto`` on LATER with one worker, where a later member of the schedule answers: what every other way must give."""
     inst = formats.load(instances_dir / LATER)
-    runs = [planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": w, "shorten": False})
-            for w in (1, 2)]
-    one, two = runs
+    return inst, planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 1, "shorten": False})
+
+
+def test_workers_give_the_plan_of_one_worker(one_worker) -> None:
+    inst, one = one_worker
+    two = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 2, "shorten": False})
     assert one.status == two.status == "solved" and not one.capped and not two.capped
     assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt", "mmp:spares"]
     assert (two.moves, two.nodes) == (one.moves, one.nodes)
@@ -91,12 +96,10 @@ def test_tilt_solve_refuses_no_workers_and_a_cluster_for_one_planner(instances_d
     assert out.returncode != 0 and "--dask" in out.stderr
 
 
-def test_a_dask_cluster_gives_the_plan_of_one_worker(instances_dir) -> None:
-    inst = formats.load(instances_dir / LATER)
-    options = {"shorten": False}
-    local = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options=options)
+def test_a_dask_cluster_gives_the_plan_of_one_worker(one_worker) -> None:
+    inst, local = one_worker
     remote = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES,
-                            options={**options, "dask": "local", "workers": 2})
+                            options={"shorten": False, "dask": "local", "workers": 2})
     assert remote.status == "solved" and remote.extra.get("dask") and not remote.capped
     assert (remote.moves, remote.nodes) == (local.moves, local.nodes)
     assert [r["nodes"] for r in remote.extra["tried"]] == [r["nodes"] for r in local.extra["tried"]]

@@ -201,9 +201,11 @@ class LiveServer:
                 self.proc.wait()
 
 
-@pytest.fixture
-def live(tmp_path: Path) -> Iterator[LiveServer]:
-    server = LiveServer(tmp_path / "tilt.db", tmp_path / "serve.log")
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    """One ``tilt serve`` for the tests of a module that leave it as they found it (healthy, its workers ready)."""
+    d = tmp_path_factory.mktemp("live")
+    server = LiveServer(d / "tilt.db", d / "serve.log")
     try:
         yield server.start()
     finally:

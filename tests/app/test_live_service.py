@@ -15,7 +15,7 @@ from service_support import LiveServer, create_board, process_gone, submit, tiny
 from tiltcore import formats
 from tiltcore.sim import verify
 
-#: Every test starts a service of its own (several seconds each, more under load).
+#: The tests share one service (``live``), except those that kill or stop theirs (several seconds each, more under load).
 pytestmark = pytest.mark.slow
 
 
