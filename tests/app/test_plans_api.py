@@ -5,28 +5,12 @@ from __future__ import annotations
 import sqlite3
 from pathlib import Path
 
-import pytest
 from fastapi.testclient import TestClient
 
-from app.main import create_app
 from app.migrations import MIGRATIONS
 from app.store import Store
-from service_support import make_settings, tiny_doc, wait_job
-
-READ, WRITE, ADMIN = "read-token-0123456789", "write-token-0123456789", "admin-token-0123456789"
-TOKENS = f"alice read {READ}\nbob write {WRITE}\ncarol admin {ADMIN}\n"
-
-
-def as_(token: str) -> dict:
-    return {"Authorization": f"Bearer {token}"}
-
-
-@pytest.fixture(scope="module")
-def api(tmp_path_factory: pytest.TempPathFactory):
-    d = tmp_path_factory.mktemp("plans")
-    (d / "tokens").write_text(TOKENS)
-    with TestClient(create_app(make_settings(d / "tilt.db", api_tokens=d / "tokens"))) as c:
-        yield c
+from service_support import tiny_doc, wait_job
+from test_auth import ADMIN, READ, WRITE, bearer as as_, guarded as api  # noqa: F401 -- api: the guarded app
 
 
 def upload(api: TestClient, board: int, moves: str, token: str = WRITE, **body) -> tuple[int, dict]:
