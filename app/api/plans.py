@@ -23,8 +23,8 @@ from .deps import MAX_ID, BoardId, Creator, Context, Ctx, Limit, Offset, answers
 
 router = APIRouter(tags=["plans"])
 
-#: Most steps a kept plan may take, full tilts written out (about a second of replay here).
-MAX_PLAN_STEPS = 500_000
+#: Most steps a kept plan may take, full tilts written out (at most about 1.2 s of replay here, on 200x200 boards).
+MAX_PLAN_STEPS = 300_000
 
 PlanId = Path(ge=1, le=MAX_ID, description="a plan's id")
 

@@ -53,7 +53,7 @@ def test_a_plan_that_does_not_assemble_the_target_is_refused_saying_why(api: Tes
     assert code == 422 and "assembled after step 1 of 2" in body["problem"] and "cut the plan after step 1" in body["problem"]
     code, body = upload(api, b, "WQ")
     assert code == 422 and body["field"] == "moves[1]", body
-    code, body = upload(api, b, "Wx600000")
+    code, body = upload(api, b, "Wx400000")
     assert code == 422 and body["field"] == "moves" and "at most" in body["problem"], body
     assert api.get(f"/api/boards/{b}/plans", headers=as_(READ)).json()["total"] == 0
 
