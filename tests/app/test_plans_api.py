@@ -55,6 +55,8 @@ def test_a_plan_that_does_not_assemble_the_target_is_refused_saying_why(api: Tes
     assert code == 422 and body["field"] == "moves[1]", body
     code, body = upload(api, b, "Wx400000")
     assert code == 422 and body["field"] == "moves" and "at most" in body["problem"], body
+    code, body = upload(api, b, "(E*W*)x100000")  # few moves, but more steps than a plan may take
+    assert code == 422 and body["field"] == "moves" and "steps" in body["problem"], body
     assert api.get(f"/api/boards/{b}/plans", headers=as_(READ)).json()["total"] == 0
 
 
