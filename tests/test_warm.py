@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import importlib
 
+import pytest
+
+import tiltcore.warm
 from tiltcore import planners
 from tiltcore.warm import warm
 
@@ -43,7 +46,16 @@ def test_a_queued_job_waits_in_phase_compiling_while_the_kernels_compile() -> No
     assert _waiting({"status": "running"}, ctx("loading")) is None
 
 
-def test_two_processes_warm_the_two_families_side_by_side() -> None:
+def test_two_processes_warm_the_two_families_side_by_side(monkeypatch) -> None:
+    monkeypatch.setattr(tiltcore.warm, "kernels_cached", lambda: False)  # as on a fresh install
     seen = []
     assert warm(["mmp", "bfs"], progress=lambda k, n, name: seen.append(name), processes=2) >= 0
     assert seen == ["bfs", "mmp"]  # this process warms its own family first, then loads what the helper compiled
+
+
+def test_cached_kernels_are_loaded_in_one_process(monkeypatch) -> None:
+    assert tiltcore.warm.kernels_cached()  # the suite runs after the warm-up
+    monkeypatch.setattr(tiltcore.warm, "_fork_warm", lambda names: pytest.fail(f"a helper forked for {names}"))
+    seen = []
+    assert warm(["mmp", "bfs"], progress=lambda k, n, name: seen.append(name), processes=2) >= 0
+    assert seen == ["mmp", "bfs"]

@@ -57,6 +57,8 @@ def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None =
         names = [n for n in planners.names() if planners.get(n).fn.__module__.startswith(f"{__package__}.")]
     names = list(names)
     start = time.perf_counter()
+    if processes > 1 and kernels_cached():  # loading is quick: helpers would only load the same kernels twice
+        processes = 1
     beside = [[n for n in family if n in names] for family in FAMILIES[1:processes]]
     helpers = [_fork_warm(family) for family in beside if family]
     # this process warms its own family while the helpers warm theirs, then loads the rest
@@ -72,6 +74,16 @@ def warm(names: Iterable[str] | None = None, say: Callable[[str], None] | None =
     finally:
         join()
     return time.perf_counter() - start
+
+
+def kernels_cached() -> bool:
+    """True if the cache holds the search loop of every family (the engine's cache is dropped whole, so all is there)."""
+    from .engine.loop import search_chunk
+
+    try:
+        return len(search_chunk._cache._cache_file._load_index()) >= len(FAMILIES)
+    except (AttributeError, OSError, EOFError, ValueError, TypeError):  # numba's cache is private: if unsure, cold
+        return False
 
 
 def _fork_warm(names: list[str]) -> multiprocessing.Process:
