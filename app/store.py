@@ -155,21 +155,23 @@ class Store:
         self._remember(board_id, instance)
         return self.get_board(board_id)  # type: ignore[return-value]
 
-    _BOARD_COLS = ("id, created, name, width, height, tiles, target_size, has_seed, source, generator, origin,"
-                   " lower_bound, (SELECT length FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1)"
-                   " AS best_length, (SELECT id FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1)"
-                   " AS best_plan_id")
+    #: Boards with their records: the shortest plan (the oldest among equals) and whether it meets the bound.
+    _BOARDS = (
+        "SELECT *, (best_length IS NOT NULL AND COALESCE(lower_bound, -1) >= best_length) AS closed FROM"
+        " (SELECT id, created, name, width, height, tiles, target_size, has_seed, source, generator, origin,"
+        " lower_bound, (SELECT length FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1) AS best_length,"
+        " (SELECT id FROM plans WHERE board_id = boards.id ORDER BY length, id LIMIT 1) AS best_plan_id FROM boards)"
+    )
 
     def get_board(self, board_id: int) -> dict | None:
-        row = self.conn().execute(f"SELECT {self._BOARD_COLS} FROM boards WHERE id = ?", (board_id,)).fetchone()
+        row = self.conn().execute(f"{self._BOARDS} WHERE id = ?", (board_id,)).fetchone()
         return self._board(row) if row else None
 
     def _board(self, row: sqlite3.Row) -> dict:
         d = dict(row)
         d["has_seed"] = bool(d["has_seed"])
+        d["closed"] = bool(d["closed"])
         d["generator"] = _loads(d["generator"])
-        best, bound = d["best_length"], d["lower_bound"]
-        d["closed"] = best is not None and bound is not None and bound >= best
         return d
 
     def board_document(self, board_id: int) -> dict | None:
@@ -205,11 +207,9 @@ class Store:
     def list_boards(self, offset: int, limit: int, closed: bool | None = None) -> tuple[list[dict], int]:
         """A page of boards, oldest first; ``closed``: only those whose best plan meets (or does not) its bound."""
         c = self.conn()
-        inner = f"SELECT {self._BOARD_COLS} FROM boards"
-        where = "" if closed is None else (
-            f"WHERE {'' if closed else 'NOT '}(best_length IS NOT NULL AND COALESCE(lower_bound, -1) >= best_length)")
-        rows = c.execute(f"SELECT * FROM ({inner}) {where} ORDER BY id LIMIT ? OFFSET ?", (limit, offset)).fetchall()
-        total = c.execute(f"SELECT COUNT(*) FROM ({inner}) {where}").fetchone()[0]
+        where, args = ("", ()) if closed is None else ("WHERE closed = ?", (int(closed),))
+        rows = c.execute(f"{self._BOARDS} {where} ORDER BY id LIMIT ? OFFSET ?", (*args, limit, offset)).fetchall()
+        total = c.execute(f"SELECT COUNT(*) FROM ({self._BOARDS} {where})", args).fetchone()[0]
         return [self._board(r) for r in rows], int(total)
 
     def delete_board(self, board_id: int) -> bool:
