@@ -29,6 +29,8 @@ run: $(BASE)
 # kernels are compiled before the tests (a few seconds when they are): after
 # a pull that changed the engine, the live-service tests would wait for it;
 # the tests then run on every core, each core taking the next test as it frees
+# (work stealing: the modes that group tests by module keep one of the contract
+# test's operations, which share a node id)
 test: $(TEST)
 	$(PY) -m tiltcore.warm
 	$(PY) -m pytest -q -n auto --dist worksteal
