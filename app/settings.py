@@ -60,6 +60,8 @@ class Settings:
     job_max_mb: float = 2048.0
     job_grace: float = 3.0
     job_nice: int = 10
+    #: Load every planner's kernels when the service starts (off: each run loads those its planner uses).
+    job_warm: bool = True
 
     @property
     def member_workers(self) -> int:
@@ -101,6 +103,7 @@ class Settings:
             "generate_cells": _get(env, "TILT_GENERATE_CELLS", int, 800_000, 1),
             "job_grace": _get(env, "TILT_JOB_GRACE", float, 3.0, 0.0),
             "job_nice": _get(env, "TILT_JOB_NICE", int, 10, 0, 19),
+            "job_warm": _get(env, "TILT_JOB_WARM", _flag, True),
             "api_tokens": Path(t) if (t := _get(env, "TILT_API_TOKENS", str, "").strip()) else None,
             "allow_open": _get(env, "TILT_ALLOW_OPEN", _flag, False),
             "max_active_jobs": _get(env, "TILT_MAX_ACTIVE_JOBS", int, 100, 0),

@@ -24,5 +24,5 @@ def create_executor(settings: Settings, store: Store) -> Executor:
         return DaskExecutor(settings, store)
     return LocalExecutor(
         store, settings.workers, settings.job_max_mb, settings.job_grace, settings.job_nice,
-        preload=settings.planner_modules,
+        preload=settings.planner_modules, warm=settings.job_warm,
     )

@@ -15,7 +15,7 @@ class LocalExecutor(Dispatcher):
 
     def __init__(
         self, store: Store, workers: int, job_max_mb: float | None, grace: float, nice: int,
-        preload: tuple[str, ...] = (), tick: float = 0.05,
+        preload: tuple[str, ...] = (), tick: float = 0.05, warm: bool = True,
     ):
         super().__init__(store, tick)
         self.workers = workers
@@ -23,9 +23,11 @@ class LocalExecutor(Dispatcher):
         self.grace = grace
         self.nice = nice
         self.preload = preload
+        self.warm = warm
 
     def make_pool(self) -> LocalPool:
-        return LocalPool(self.workers, max_mb=self.job_max_mb, grace=self.grace, nice=self.nice, preload=self.preload)
+        return LocalPool(self.workers, max_mb=self.job_max_mb, grace=self.grace, nice=self.nice, preload=self.preload,
+                         warm=self.warm)
 
     def describe(self) -> dict:
         return {"workers": self.workers, "job_max_mb": self.job_max_mb}

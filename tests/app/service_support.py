@@ -71,8 +71,9 @@ def long_doc() -> dict:
 
 
 def make_settings(db: Path, **overrides: Any) -> Settings:
+    # job_warm off: most of these apps run a job or two, and loading every kernel for them is most of their CPU
     values: dict[str, Any] = {"db": db, "viewer": False, "workers": 2, "job_grace": 1.0, "job_nice": 0,
-                              "planner_modules": (PLUGIN,)}
+                              "planner_modules": (PLUGIN,), "job_warm": False}
     values.update(overrides)
     return Settings.from_env({}, **values)
 

@@ -93,21 +93,23 @@ class LocalPool:
 
     The launcher is killed by Linux when the thread that made the pool ends,
     so make the pool on a thread that lives as long as it. A launcher that
-    dies fails the runs it had and is started again.
+    dies fails the runs it had and is started again. ``warm``: the launcher
+    loads every planner's kernels before its first run (else each run loads
+    those of its planner).
     """
 
     kind = "local"
 
     def __init__(
         self, workers: int, *, max_mb: float | None = None, grace: float = 3.0, nice: int = 0,
-        preload: Iterable[str] = (), launcher: Launcher | None = None,
+        preload: Iterable[str] = (), launcher: Launcher | None = None, warm: bool = True,
     ):
         self.workers = workers
         self.max_mb = max_mb
         self.grace = grace
-        self._nice, self._preload = nice, tuple(preload)
+        self._nice, self._preload, self._warm = nice, tuple(preload), warm
         self._own = launcher is None
-        self.launcher = launcher or Launcher(nice=nice, preload=self._preload).start()
+        self.launcher = launcher or Launcher(warm=warm, nice=nice, preload=self._preload).start()
         self.restarts = 0
         self.runs: dict[Any, PlannerRun] = {}
         self._news: list[RunEvent] = []
@@ -171,7 +173,7 @@ class LocalPool:
             self._news.append(RunEvent("done", key, outcome=RunOutcome.ended(Status.FAILED, "worker launcher died")))
         self.restarts += 1
         time.sleep(min(5.0, 0.5 * self.restarts))
-        self.launcher = Launcher(nice=self._nice, preload=self._preload).start()
+        self.launcher = Launcher(warm=self._warm, nice=self._nice, preload=self._preload).start()
 
     def close(self) -> None:
         for run in self.runs.values():
