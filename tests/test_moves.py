@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tiltcore.model import Board, GlueRules, Instance, Tile
-from tiltcore.moves import MoveScriptError, TooLong, expand, plain, replay, to_string
+from tiltcore.moves import MoveScriptError, TooLong, TooManySteps, expand, plain, play_plan, replay, to_string
 from tiltcore.sim import MoveError, Simulator
 from tiltcore.sim import replay as sim_replay
 
@@ -133,3 +133,33 @@ def test_tilt_replay_takes_scripts(tmp_path, capsys) -> None:
     assert [[t["x"], t["y"]] for t in out["tiles"]] == [list(c) for c in frames[-1].xy]
     assert main(["replay", str(path), "--moves", "N(E"]) == 2
     assert "moves[1]" in capsys.readouterr().err
+
+
+def domino_instance() -> Instance:
+    """A 6x4 board with a wall at (2, 1), tiles glued a|b and a glueless one; the target is a domino at the top left."""
+    blocked = np.zeros((4, 6), dtype=bool)
+    blocked[1, 2] = True
+    tiles = (Tile(0, 3, (None, "a", None, None)), Tile(5, 0, (None, None, None, "b")), Tile(3, 2))
+    return Instance(Board(6, 4, blocked), tiles, GlueRules.of([("a", "b")]), ((0, 0), (1, 0)))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from("NESW"), st.booleans()), max_size=25))
+def test_a_played_plan_keeps_the_steps_that_move_and_ends_where_the_moves_end(moves: list[tuple[str, bool]]) -> None:
+    inst = domino_instance()
+    played = play_plan(inst, moves)
+    sim = Simulator(inst)
+    for d, full in moves:
+        sim.tilt(d) if full else sim.step(d)
+    assert played.frame.xy == sim.xy() and played.frame.assembled == sim.assembled()
+    again = Simulator(inst)
+    assert all(again.step(d) for d in played.steps)  # every kept step moves something
+    assert play_plan(inst, expand(played.steps)).steps == played.steps
+    if played.first_assembled is not None:
+        assert play_plan(inst, expand(played.steps[: played.first_assembled])).frame.assembled
+
+
+def test_a_plan_past_its_step_limit_says_by_which_move() -> None:
+    with pytest.raises(TooManySteps) as e:
+        play_plan(line_instance(), expand("E*W*E*"), limit=5)
+    assert (e.value.limit, e.value.move) == (5, 1)  # E* takes 2 steps, W* 4 more
