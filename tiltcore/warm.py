@@ -135,7 +135,7 @@ class _Intro:
                 return
             self._done = True
         self.say(f"compiling kernels for {self.count} planner(s): once after an install or a change to the engine,"
-                 " a few minutes")
+                 " about two minutes of CPU")
 
 
 def cores() -> int:

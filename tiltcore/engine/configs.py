@@ -146,13 +146,6 @@ def same_state(pos, other):
 
 
 @njit(cache=True, inline="always")
-def evaluate_config(pos, labels, count, P, G, W):
-    """``(h, aux, terminal)`` towards configuration R, for callers holding the search tuples."""
-    return config_value(pos, labels, count, G.mode, P.kind, P.group_start, W.psize, W.pstart, W.pcells,
-                        G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label)
-
-
-@njit(cache=True, inline="always")
 def config_value(pos, labels, count, mode, kind, group_start, psize, pstart, pcells,
                  cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label):
     """``(h, aux, terminal)`` towards configuration R: Hausdorff cost-to-go, or PRUNED.

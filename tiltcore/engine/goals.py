@@ -30,11 +30,11 @@ from .distances import (  # noqa: F401
     distance_row, distance_with_walls, fill_distances, fill_within,
 )
 from .steps import (  # noqa: F401
-    NEEDS_ROW, alt_value, catching_cells, enough_singles, evaluate_step, first_value, grow_value, h_mmp,
+    NEEDS_ROW, alt_value, catching_cells, enough_singles, first_value, grow_value, h_mmp,
     is_prefix_shape, key_h, kind_at, matching_alternative, needs_row, pair_half_value, rowless_h, singles_h,
     spare_value, step_value, tile_bound, tile_h,
 )
 from .configs import (  # noqa: F401
-    config_tables, config_value, evaluate_config, hausdorff, load_config, nearest_state, polyominoes_fit,
+    config_tables, config_value, hausdorff, load_config, nearest_state, polyominoes_fit,
     random_state, same_state,
 )

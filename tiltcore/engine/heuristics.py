@@ -26,7 +26,7 @@ from numba import njit
 
 from .grid import fits, inside, placement_masks, reaches_mask
 from .keys import keys_key, kinds_key, salted, shape_key, slot_of
-from .kernels import clear_occupancy, fill_occupancy, sort_range
+from .kernels import sort_range
 
 PRUNED = -1
 SIZE, LO, KEY = 0, 1, 2  # rows of the largest-polyominoes buffer ``big``
@@ -283,27 +283,6 @@ def singles_value(pos, labels, count, n_target, dist_x, fixed, target_mask, has_
         return True, PRUNED, 0
     h, total, _ = nth_smallest(dbuf, avail, n_target)
     return True, h, total
-
-
-@njit(cache=True, inline='always')
-def evaluate_gd(pos, labels, count, P, W, C):
-    """``(h, aux, terminal)`` of a configuration, for callers holding the search tuples.
-
-    h_GD or PRUNED, a tie-breaker, the alternative stop (see :func:`gd_value`).
-    """
-    done, h, aux = singles_value(pos, labels, count, P.target_cells.shape[0], P.dist_x, P.fixed, P.target_mask, P.has_seed, W.dbuf)
-    if done:
-        return h, aux, False
-    occ = W.occ2
-    fill_occupancy(pos, occ)
-    out = gd_value(
-        pos, labels, count, occ, P.kind, P.tilings,
-        P.target_cells, P.target_mask, P.dist_x, P.alt_key, P.slide_dist, P.blocked, P.offs, P.bit_of,
-        W.dbuf, W.psize, W.pstart, W.pcells, W.rel, W.queue, W.seen, W.masks, W.big,
-        C.lossy_keys, C.lossy_vals, C.shape_table, C.shape_rel, C.shape_reach, C.shape_used,
-    )
-    clear_occupancy(pos, occ)
-    return out
 
 
 @njit(cache=True, inline='always')

@@ -21,14 +21,14 @@ import numpy as np
 from numba import njit
 
 from .borrow import borrowed
-from .configs import config_value, evaluate_config
+from .configs import config_value
 from .goal import CONFIG, GD, STEP, is_gd_goal, step_params
-from .heuristics import PRUNED, evaluate_gd, gd_value, singles_value
+from .heuristics import PRUNED, gd_value, singles_value
 from .kernels import (
     MASK_POLYS, any_of_size, assembled, bond_labels, canonicalize_at, clear_occupancy, fill_occupancy, low_mask,
     move_out, new_bond, poly_fronts, seed_count, stay_mask, step_positions, zobrist_at,
 )
-from .steps import evaluate_step, step_value
+from .steps import step_value
 from .store import LOW, heap_pop, heap_push, home, prefetch, slot_value, table_bits, table_find_at
 
 BFS, ASTAR, GREEDY = 0, 1, 2
@@ -41,6 +41,10 @@ NODES, HEAD, HEAPSIZE, EXPANDED, GOAL, BEST_H, PRUNED_COUNT, BEST_NODE, MOVED, W
 WEIGHT_ONE = 64
 
 Data = namedtuple("Data", "states parent move g h flag table heap next_table")
+#: The ``budget`` of a chunk that only evaluates the configuration in ``W.kids[:n]`` (:func:`evaluate_root`).
+ROOT = -1
+#: The slots of ``sc`` such a chunk fills: assembled, h, aux, terminal.
+ROOT_DONE, ROOT_H, ROOT_AUX, ROOT_TERM = GOAL, BEST_H, BEST_NODE, MOVED
 
 
 NODE_BITS = np.int64(28)
@@ -67,22 +71,6 @@ def heap_key(mode, g, h, aux, node, weight):
         return (f << np.int64(F_SHIFT)) | (hh << NODE_BITS) | tie
     a = min(np.int64(aux), np.int64((1 << 20) - 1))
     return (h << np.int64(48)) | (a << NODE_BITS) | tie
-
-
-@njit(cache=True, inline='always')
-def _evaluate(child, labels, count, P, G, W, C):
-    """``(h, aux, terminal)`` of a new configuration under the search's goal."""
-    if is_gd_goal(G) or G.mode == GD:
-        if not P.prune:
-            return 0, 0, False
-        return evaluate_gd(child, labels, count, P, W, C)
-    if G.mode == STEP:
-        return evaluate_step(child, labels, count, P, G, W)
-    if G.mode == CONFIG and P.prune:
-        h, aux, term = evaluate_gd(child, labels, count, P, W, C)
-        if h == PRUNED or term:
-            return h, aux, term
-    return evaluate_config(child, labels, count, P, G, W)
 
 
 @njit(cache=True)
@@ -151,6 +139,17 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     # insertions keep their order, so the nodes are stored as without it.
     pend = -1
     b = 0
+    # With budget ROOT the configuration in kids[:nt] is evaluated as the only child of bank 0
+    # and nothing is stored: the root goes through the same calls as every child, so the
+    # heuristics are compiled once per goal type, not twice.
+    rooting = budget == ROOT
+    if rooting:
+        bank[0, 0] = 1
+        bank[0, 1] = 0
+        kid_hash[0] = 0
+        kid_dir[0] = 0
+        kid_bond[0] = True
+        pend = 0
     while True:
         start = done < budget
         if start and (n + SLACK > states.shape[0] or n + SLACK >= MAX_NODES or sc[HEAPSIZE] + 4 > heap.shape[0]
@@ -314,6 +313,12 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label,
                 )
             clear_occupancy(child, occ2)
+            if rooting:
+                sc[ROOT_DONE] = 1 if goal else 0
+                sc[ROOT_H] = hv
+                sc[ROOT_AUX] = aux
+                sc[ROOT_TERM] = 1 if term else 0
+                return FOUND
             if not goal and (hv == PRUNED or (not gd_goal and mode == ASTAR and g + hv >= fcap)):
                 sc[PRUNED_COUNT] += 1
                 continue
@@ -353,13 +358,25 @@ def _prefetch_candidates(c, bank, table, bits, low, flat, nt, kid_hash):
             prefetch(flat, ((v & low) - 1) * nt)
 
 
-@njit(cache=True)
-def evaluate_root(pos, P, G, W, C):
-    """``(assembled, h, aux, terminal)`` of a configuration, for the search root."""
-    fill_occupancy(pos, W.occ)
-    count = bond_labels(pos, P.kind, P.fixed, P.has_seed, P.stick, P.offs, W.occ, W.labels, W.stack)
-    clear_occupancy(pos, W.occ)
-    if (G.mode == GD or G.mode == CONFIG) and assembled(W.labels, count, pos, P.target_mask, P.target_cells.shape[0], W.sizes):
-        return True, 0, 0, False
-    h, aux, term = _evaluate(pos, W.labels, count, P, G, W, C)
-    return False, h, aux, term
+def new_data(cap: int, n: int, dtype: type, mode: int) -> Data:
+    """Node arrays for ``cap`` nodes of ``n`` tiles; g and h only for A*, flags and a heap only off breadth-first."""
+    astar, heap = mode == ASTAR, mode != BFS
+    return Data(
+        np.zeros((cap, n), dtype), np.zeros(cap, np.int32), np.zeros(cap, np.int8),
+        np.zeros(cap if astar else 1, np.int32), np.zeros(cap if astar else 1, np.int32),
+        np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.uint32), np.zeros(cap if heap else 8, np.int64),
+        np.zeros(1, np.uint32),
+    )
+
+
+def evaluate_root(pos: np.ndarray, P, G, W, C) -> tuple[bool, int, int, bool]:
+    """``(assembled, h, aux, terminal)`` of one configuration: a search's root, or a planner's probe.
+
+    It runs as a chunk with budget ROOT on node arrays of one row, through
+    the loop's own calls to the heuristics.
+    """
+    n = pos.shape[0]
+    sc = np.zeros(LIMIT + 1, np.int64)
+    W.kids[:n] = pos
+    search_chunk(GREEDY, P, G, W, new_data(1, n, W.kids.dtype, GREEDY), sc, C, ROOT)
+    return bool(sc[ROOT_DONE]), int(sc[ROOT_H]), int(sc[ROOT_AUX]), bool(sc[ROOT_TERM])

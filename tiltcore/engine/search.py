@@ -28,7 +28,7 @@ from .kernels import canonicalize, zobrist_hash
 from .loop import (  # noqa: F401
     ASTAR, BEST_H, BEST_NODE, BFS, CLOSED, CONTINUE, EXHAUSTED, EXPANDED, F_SHIFT, FOUND, GOAL, GREEDY, GROW, HEAD,
     HEAPSIZE, LIMIT, MAX_NODES, MODES, MOVED, NODE_BITS, NODE_MASK, NODES, OPEN, PRUNED_COUNT, SLACK, TERMINAL,
-    WEIGHT, WEIGHT_ONE, heap_key, Data, evaluate_root, search_chunk,
+    WEIGHT, WEIGHT_ONE, heap_key, Data, evaluate_root, new_data, search_chunk,
 )
 # the problem's arrays are made in problem.py; their names stay importable from here
 from .problem import (  # noqa: F401
@@ -106,13 +106,7 @@ class Search:
         self.W = work if work is not None else make_work(a)
         self.C = caches if caches is not None else new_caches(a, 16 if a.cells < 4096 else 18)
         cap = max(16, 1 << (int(cap) - 1).bit_length())
-        astar, heap = self.mode == ASTAR, self.mode != BFS
-        self.D = Data(
-            np.zeros((cap, a.n), a.dtype), np.zeros(cap, np.int32), np.zeros(cap, np.int8),
-            np.zeros(cap if astar else 1, np.int32), np.zeros(cap if astar else 1, np.int32),
-            np.zeros(cap if heap else 1, np.uint8), np.zeros(cap * 2, np.uint32), np.zeros(cap if heap else 8, np.int64),
-            np.zeros(1, np.uint32),
-        )
+        self.D = new_data(cap, a.n, a.dtype, self.mode)
         self.sc = np.zeros(11, dtype=np.int64)
         self.reset(start)
 

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .distances import distance_row
-from .goal import DFP, H_SOFT_CAP, INF, KEY_KNEE, MMPT, SLIDE, step_params
+from .goal import DFP, H_SOFT_CAP, INF, KEY_KNEE, MMPT, SLIDE
 from .heuristics import PRUNED, group_cells
 
 @njit(cache=True, inline="always")
@@ -133,20 +133,6 @@ def is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
         if c - anchor != next_rel[k] or kind_at(pos, kind, c) != next_kinds[k]:
             return False
     return True
-
-
-@njit(cache=True, inline="always")
-def evaluate_step(pos, labels, count, P, G, W):
-    """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
-
-    For callers holding the search tuples (the search root); the loop calls
-    :func:`step_value` with the arrays it took out of them once per chunk.
-    """
-    return step_value(
-        pos, labels, count, step_params(G), P.kind, P.has_seed, P.blocked, P.offs, W.psize, W.pstart, W.pcells,
-        W.queue, G.next_rel, G.next_kinds, G.sub_reach, G.next_reach, G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys,
-        G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need, G.left, G.sub_rel, G.sub_kinds,
-    )
 
 
 @njit(cache=True)
