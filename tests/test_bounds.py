@@ -16,14 +16,18 @@ from tiltcore.planners.shorten import Shortener
 from tiltcore.result import Result
 from tiltcore.sim import verify
 
-CASES = [(i, brute_force(i)) for i in TINY[:40]]
+
+def cases() -> list:
+    """(instance, optimum) of 40 tiny instances, by brute force once they are asked for (not at collection)."""
+    return [(i, brute_force(i)) for i in TINY[:40]]
+
 #: p1 instances gd solves within a fraction of a second.
 QUICK = ["maze_4_20_3_1_fixed_1", "cave_5_20_0_2_fixed_1", "cave_4_20_3_2_notfixed_1", "maze_3_20_1_2_fixed_1"]
 
 
 @pytest.mark.parametrize("planner", ["bfs", "gd"])
 def test_an_optimal_plan_is_its_own_lower_bound(planner: str) -> None:
-    for inst, best in CASES:
+    for inst, best in cases():
         r = planners.solve(inst, planner, timeout=30)
         if best is None:
             assert r.status == "infeasible" and r.lower_bound is None
@@ -32,7 +36,7 @@ def test_an_optimal_plan_is_its_own_lower_bound(planner: str) -> None:
 
 
 def test_the_greedy_search_bounds_by_the_start_heuristic() -> None:
-    for inst, best in CASES:
+    for inst, best in cases():
         r = planners.solve(inst, "ggd", timeout=30)
         if best is not None:
             assert r.lower_bound is not None and r.lower_bound <= best <= r.length
@@ -42,7 +46,7 @@ def test_the_greedy_search_bounds_by_the_start_heuristic() -> None:
 @pytest.mark.parametrize("planner", ["bfs", "gd"])
 @pytest.mark.parametrize("nodes", [2, 8, 40])
 def test_a_search_stopped_early_bounds_below_the_optimum(planner: str, nodes: int) -> None:
-    for inst, best in CASES:
+    for inst, best in cases():
         r = planners.solve(inst, planner, timeout=30, max_nodes=nodes)
         if r.status == "budget" and best is not None:
             assert r.lower_bound is not None and r.lower_bound <= best, (inst.name, r)
@@ -89,7 +93,7 @@ def test_the_exact_pass_finds_a_shortest_plan_and_proves_it(quick_optima) -> Non
 
 @pytest.mark.parametrize("weight", [1.5, 3.0])
 def test_weighted_a_star_plans_replay_and_prove_only_the_start_bound(weight: float) -> None:
-    for inst, best in CASES:
+    for inst, best in cases():
         a = compile_instance(inst)
         search = Search(a, "astar", weight=weight)
         out = search.run(Limits(timeout=30))
@@ -113,7 +117,7 @@ def test_a_weighted_pass_from_the_start_shortens_without_claiming_a_bound(quick_
 @pytest.mark.parametrize("mode, weight", [("astar", 0.5), ("greedy", 2.0), ("bfs", 1.5)])
 def test_a_weight_is_for_a_star_and_at_least_one(mode: str, weight: float) -> None:
     with pytest.raises(ValueError, match="weight"):
-        Search(compile_instance(CASES[0][0]), mode, weight=weight)
+        Search(compile_instance(TINY[0]), mode, weight=weight)
 
 
 def test_a_result_carries_its_lower_bound_in_its_record() -> None:

@@ -8,6 +8,7 @@ planner must find a plan exactly when it finds one, and report
 
 from __future__ import annotations
 
+import functools
 import random
 import threading
 from collections import deque
@@ -21,8 +22,13 @@ from tiltcore.model import Board, GlueRules, Instance, InstanceError, Tile
 from tiltcore.sim import verify
 
 
+@functools.cache
 def brute_force(inst: Instance, limit: int = 200_000) -> int | None:
-    """Shortest plan length by exhaustive search, None if no plan exists."""
+    """Shortest plan length by exhaustive search, None if no plan exists.
+
+    Kept per instance (instances compare by identity), since several test
+    modules check the planners against the same tiny instances.
+    """
     start = NaiveSim.from_instance(inst)
     target = inst.target_set
     if start.assembled(target):
