@@ -135,7 +135,7 @@ class _Intro:
                 return
             self._done = True
         self.say(f"compiling kernels for {self.count} planner(s): once after an install or a change to the engine,"
-                 " about two minutes of CPU")
+                 " a minute of CPU for one, two for all")
 
 
 def cores() -> int:
