@@ -442,8 +442,7 @@ def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: P
 
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=str(chromium), headless=True,
-                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
-                                               "--disable-gpu-compositing"])  # as tests/viewer/viewer_support.py
+                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
             try:
                 stranger = browser.new_context()
                 page = stranger.new_page()

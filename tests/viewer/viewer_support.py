@@ -12,10 +12,8 @@ from typing import Any, Callable
 import httpx
 
 CHROMIUM = Path("/usr/bin/chromium")
-#: Software WebGL (SwiftShader) renders the scene headless; tests run as root. The page
-#: itself is composited in software: composited by SwiftShader too, each test's tabs
-#: cost about a tenth more CPU, and the tests run on every core.
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox", "--disable-gpu-compositing"]
+#: Software WebGL (SwiftShader) renders the scene headless; tests run as root.
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
 VIEWPORT = {"width": 1280, "height": 800}
 
 
