@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from record import save
+
 HERE = Path(__file__).resolve().parent
 #: The figure of issue 24: a cold compile on one core before the work on it, and the target (half of it).
 BEFORE_S, TARGET_S = 330.0, 165.0
@@ -106,10 +108,7 @@ def main() -> int:
     if args.processes > 1:
         result["parallel"] = parallel(args.processes)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
-    print(markdown(result))
+    save(out, result, markdown(result))
     return 0
 
 

@@ -23,6 +23,7 @@ from tiltcore import formats, planners
 from tiltcore.engine.arrays import compile_instance
 from tiltcore.engine.search import Search
 from tiltcore.planners.base import Limits
+from record import save
 
 HERE = Path(__file__).resolve().parent
 P1 = HERE / "instances" / "p1"
@@ -136,10 +137,7 @@ def main() -> int:
         "gd_equals_bfs_length": {"both_solved": len(both), "mismatches": mismatch},
         "paper": PAPER, "rate_runs": rates, "solve_runs": runs,
     }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
-    print(markdown(result))
+    save(out, result, markdown(result))
     return 0
 
 

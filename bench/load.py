@@ -35,6 +35,7 @@ from pathlib import Path
 import httpx
 
 from tiltcore.result import JOB_ENDS
+from record import save
 
 REPO = Path(__file__).resolve().parents[1]
 LONG = REPO / "bench" / "instances" / "p1" / "cave_6_40_3_2_fixed_1.json"
@@ -343,10 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     res["machine"] = {"cores": os.cpu_count(), "python": platform.python_version(), "system": platform.platform()}
     res["recorded"] = time.strftime("%Y-%m-%d %H:%M:%S")
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(res, indent=1) + "\n")
-    out.with_suffix(".md").write_text(markdown(res))
-    print(markdown(res))
+    save(out, res, markdown(res))
     job_p99 = res["routes"].get("GET /api/jobs/{id}", {}).get("p99_ms", float("inf"))
     return 0 if res["errors"] == 0 and res["jobs"]["lost"] == 0 and job_p99 < 50 else 1
 

@@ -15,13 +15,13 @@ machine until the time limit cuts it; only the rate depends on the machine.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
 from pathlib import Path
 
 from tiltcore import formats, planners
+from record import save
 
 HERE = Path(__file__).resolve().parent
 #: (instance under bench/instances, planner, options): large boards without a
@@ -82,10 +82,7 @@ def main() -> int:
     result = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}, "seconds": args.seconds,
               "runs": runs}
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
-    print(markdown(result))
+    save(out, result, markdown(result))
     return 0
 
 
