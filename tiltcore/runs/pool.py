@@ -94,8 +94,9 @@ class LocalPool:
     The launcher is killed by Linux when the thread that made the pool ends,
     so make the pool on a thread that lives as long as it. A launcher that
     dies fails the runs it had and is started again. ``warm``: the launcher
-    loads every planner's kernels before its first run (else each run loads
-    those of its planner).
+    starts at once and loads every planner's kernels before its first run;
+    else each run loads those of its planner, and the launcher starts with
+    the first run (a pool that never runs one costs no process).
     """
 
     kind = "local"
@@ -109,7 +110,7 @@ class LocalPool:
         self.grace = grace
         self._nice, self._preload, self._warm = nice, tuple(preload), warm
         self._own = launcher is None
-        self.launcher = launcher or Launcher(warm=warm, nice=nice, preload=self._preload).start()
+        self.launcher: Launcher | None = launcher or (self._new_launcher() if warm else None)
         self.restarts = 0
         self.runs: dict[Any, PlannerRun] = {}
         self._news: list[RunEvent] = []
@@ -117,10 +118,20 @@ class LocalPool:
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
 
+    def _new_launcher(self) -> Launcher:
+        return Launcher(warm=self._warm, nice=self._nice, preload=self._preload).start()
+
+    @property
+    def ready(self) -> bool:
+        """True when a run could start now (a launcher still to be started counts as ready)."""
+        return self.launcher is None or self.launcher.ready
+
     def free(self) -> int:
-        return self.workers - len(self.runs) if self.launcher.ready else 0
+        return self.workers - len(self.runs) if self.ready else 0
 
     def submit(self, task: Task) -> None:
+        if self.launcher is None:
+            self.launcher = self._new_launcher()  # the first run waits the second or so it takes to start
         run = PlannerRun(self.launcher, task.instance, task.planner, task.timeout, options=task.options,
                          max_nodes=task.max_nodes, max_mb=self.max_mb, grace=self.grace).start()
         self.runs[task.key] = run
@@ -143,11 +154,11 @@ class LocalPool:
             pass  # a wake-up is already pending
 
     def events(self, timeout: float) -> list[RunEvent]:
-        if not self.launcher.alive:
+        if self.launcher is not None and not self.launcher.alive:
             self._launcher_died()
         news, self._news = self._news, []
         handles: list = [h for r in self.runs.values() for h in r.handles()] + [self._wake_r]
-        if not self.launcher.ready:
+        if not self.ready:
             handles.append(self.launcher)
         wait_any(handles, 0 if news else timeout)
         try:
@@ -173,21 +184,23 @@ class LocalPool:
             self._news.append(RunEvent("done", key, outcome=RunOutcome.ended(Status.FAILED, "worker launcher died")))
         self.restarts += 1
         time.sleep(min(5.0, 0.5 * self.restarts))
-        self.launcher = Launcher(warm=self._warm, nice=self._nice, preload=self._preload).start()
+        self.launcher = self._new_launcher() if self._warm else None
 
     def close(self) -> None:
         for run in self.runs.values():
             run.kill()
         self.runs.clear()
-        if self._own:
+        if self._own and self.launcher is not None:
             self.launcher.stop()
         fds, self._wake_w = (self._wake_r, self._wake_w), -1
         for fd in fds:
             os.close(fd)
 
     def stats(self) -> dict:
-        return {"workers": self.workers, "running": len(self.runs), "ready": self.launcher.ready,
-                "launcher_pid": self.launcher.pid, "launcher_restarts": self.restarts, "kernels": self.launcher.kernels}
+        launcher = self.launcher
+        return {"workers": self.workers, "running": len(self.runs), "ready": self.ready,
+                "launcher_pid": launcher.pid if launcher else None, "launcher_restarts": self.restarts,
+                "kernels": launcher.kernels if launcher else "ready"}
 
 
 def run_all(
