@@ -30,10 +30,12 @@ run: $(BASE)
 # a pull that changed the engine, the live-service tests would wait for it;
 # the tests then run on every core, each core taking the next test as it frees
 # (work stealing: the modes that group tests by module keep one of the contract
-# test's operations, which share a node id)
+# test's operations, which share a node id); bytecode is written even where
+# PYTHONDONTWRITEBYTECODE is set, since the suite starts a hundred Pythons and
+# pytest rewrites the asserts of hypothesis and schemathesis in each of them
 test: $(TEST)
-	$(PY) -m tiltcore.warm
-	$(PY) -m pytest -q -n auto --dist worksteal
+	PYTHONDONTWRITEBYTECODE= $(PY) -m tiltcore.warm
+	PYTHONDONTWRITEBYTECODE= $(PY) -m pytest -q -n auto --dist worksteal
 
 bench: $(BASE)
 	$(PY) bench/engine.py
