@@ -166,6 +166,17 @@ def test_a_pool_fills_no_more_slots_than_it_has(pool, tiny):
     assert pool.free() == 2
 
 
+def test_a_pool_without_warm_up_starts_its_launcher_with_the_first_run(tiny):
+    pool = LocalPool(1, warm=False)
+    try:
+        assert pool.launcher is None and pool.free() == 1
+        assert pool.stats()["ready"] and pool.stats()["launcher_pid"] is None
+        assert [o.status for _, o in run_all([Task(1, tiny, "bfs", 10)], pool)] == [Status.SOLVED]
+        assert pool.launcher is not None and pool.stats()["launcher_pid"] == pool.launcher.pid
+    finally:
+        pool.close()
+
+
 def test_an_outcome_survives_a_round_trip_through_a_dict(launcher, tiny):
     out = run(tiny, "bfs", 10, launcher=launcher)
     back = RunOutcome.from_dict(out.to_dict())
