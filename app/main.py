@@ -20,6 +20,7 @@ from typing import Any, AsyncIterator
 
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
+from tiltcore.runs import Launcher
 
 from . import __version__, schemas
 from .api import api
@@ -91,7 +92,7 @@ def _warm_simulator() -> None:
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     s: Settings = app.state.settings
     store = Store(s.db).open()
-    executor = create_executor(s, store)
+    executor = create_executor(s, store, launcher=app.state.launcher)
     executor.start()
     viewer = _start_viewer(app.state.viewer_module, s, app.state.viewer_token)
     router = getattr(viewer, "router", None)
@@ -244,8 +245,12 @@ def _state_limits(spec: dict, s: Settings) -> None:
     prop("GenerateParams", "extra")["maximum"] = max(0, s.max_tiles - 1)
 
 
-def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
+def create_app(settings: Settings | None = None, announce: bool = False, launcher: Launcher | None = None) -> FastAPI:
     """The FastAPI application for ``settings`` (default: from the environment).
+
+    ``launcher``: a run launcher for the local executor to share instead of
+    starting its own (a program that makes several apps keeps one warm
+    launcher for all of them); it is left running when the app stops.
 
     Raises :class:`SettingsError` for a planner module that does not import
     and for a tokens file that cannot be used (naming the file and the line).
@@ -266,6 +271,7 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     )
     app.state.settings = settings
     app.state.announce = announce
+    app.state.launcher = launcher
     app.state.ctx = None
     app.state.tokens = tokens
     # The viewer reads through the API like any client: with tokens it gets a read token of its own

@@ -8,6 +8,8 @@ job) over a pool of :mod:`tiltcore.runs`; they differ only in the pool.
 
 from __future__ import annotations
 
+from tiltcore.runs import Launcher
+
 from ..settings import Settings
 from ..store import Store
 from .base import Executor, job_end, job_instance
@@ -18,11 +20,11 @@ from .local import LocalExecutor
 __all__ = ["DaskExecutor", "Dispatcher", "Executor", "LocalExecutor", "create_executor", "job_end", "job_instance"]
 
 
-def create_executor(settings: Settings, store: Store) -> Executor:
-    """The executor the settings ask for: Dask if a scheduler is set, else local processes."""
+def create_executor(settings: Settings, store: Store, launcher: Launcher | None = None) -> Executor:
+    """The executor the settings ask for: Dask if a scheduler is set, else local processes (from ``launcher`` if given)."""
     if settings.dask_scheduler:
         return DaskExecutor(settings, store)
     return LocalExecutor(
         store, settings.workers, settings.job_max_mb, settings.job_grace, settings.job_nice,
-        preload=settings.planner_modules, warm=settings.job_warm,
+        preload=settings.planner_modules, warm=settings.job_warm, launcher=launcher,
     )

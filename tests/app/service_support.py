@@ -11,6 +11,7 @@ hand; ``long_instance`` is a 40x40 board with 9 tiles from bench/instances that
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import signal
@@ -37,6 +38,7 @@ from fastapi.testclient import TestClient  # noqa: E402
 from app.main import create_app  # noqa: E402
 from procs import owned, process_gone  # noqa: E402,F401
 from app.settings import Settings  # noqa: E402
+from tiltcore.runs import Launcher  # noqa: E402
 
 INSTANCES = REPO / "bench" / "instances"
 LONG = INSTANCES / "p1" / "cave_6_40_3_2_fixed_1.json"
@@ -70,8 +72,31 @@ def long_doc() -> dict:
     return json.loads(LONG.read_text())
 
 
+_launcher: Launcher | None = None
+
+
+def shared_launcher() -> Launcher:
+    """One warm run launcher per test process, shared by the apps of :func:`app_for`.
+
+    Each app starting a launcher of its own cost a second of CPU, and each
+    of its runs another second loading its planner's kernels; this one
+    loads them once. Made on the main thread, which lives as long as the
+    process (the launcher dies with the thread that started it).
+    """
+    global _launcher
+    if _launcher is None or not _launcher.alive:
+        _launcher = Launcher(preload=[PLUGIN]).start()
+        atexit.register(_launcher.stop)
+    return _launcher
+
+
+def app_for(settings: Settings) -> Any:
+    """The app for ``settings``, its local jobs forked from :func:`shared_launcher`."""
+    return create_app(settings, launcher=shared_launcher())
+
+
 def make_settings(db: Path, **overrides: Any) -> Settings:
-    # job_warm off: most of these apps run a job or two, and loading every kernel for them is most of their CPU
+    # job_warm off: an app that starts its own launcher (a Dask one, or without app_for) loads only what it runs
     values: dict[str, Any] = {"db": db, "viewer": False, "workers": 2, "job_grace": 1.0, "job_nice": 0,
                               "planner_modules": (PLUGIN,), "job_warm": False}
     values.update(overrides)
@@ -86,7 +111,7 @@ def settings(tmp_path: Path) -> Settings:
 @pytest.fixture
 def client(settings: Settings) -> Iterator[TestClient]:
     """A client of a fresh app (own database, own workers), lifespan included."""
-    with TestClient(create_app(settings)) as c:
+    with TestClient(app_for(settings)) as c:
         yield c
 
 
@@ -94,7 +119,7 @@ def client(settings: Settings) -> Iterator[TestClient]:
 def shared_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     """One app for a whole module of tests that do not disturb each other."""
     db = tmp_path_factory.mktemp("api") / "tilt.db"
-    with TestClient(create_app(make_settings(db, max_side=64, max_tiles=50, max_body_bytes=200_000))) as c:
+    with TestClient(app_for(make_settings(db, max_side=64, max_tiles=50, max_body_bytes=200_000))) as c:
         yield c
 
 

@@ -21,7 +21,7 @@ from app.auth import RedactTokens, TokenFileError, Tokens, load_tokens, parse_to
 from app.main import create_app, open_door, serve
 from app.settings import Settings
 from app.store import MIGRATIONS, Store
-from service_support import HERE, REPO, create_board, free_port, make_settings, owned, tiny_doc
+from service_support import HERE, REPO, app_for, create_board, free_port, make_settings, owned, tiny_doc
 
 READ = "read-token-0123456789"
 WRITE = "write-token-0123456789"
@@ -43,7 +43,7 @@ def guarded(tmp_path_factory: pytest.TempPathFactory):
     """An app with the three tokens above."""
     d = tmp_path_factory.mktemp("auth")
     (d / "tokens").write_text(TOKENS)
-    with TestClient(create_app(make_settings(d / "tilt.db", api_tokens=d / "tokens"))) as c:
+    with TestClient(app_for(make_settings(d / "tilt.db", api_tokens=d / "tokens"))) as c:
         yield c
 
 
@@ -233,7 +233,7 @@ def test_tilt_serve_opens_when_told_to(tmp_path: Path) -> None:
 def test_tokens_never_reach_the_logs(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     (tmp_path / "tokens").write_text(TOKENS)
     caplog.set_level(logging.DEBUG)
-    with TestClient(create_app(make_settings(tmp_path / "tilt.db", api_tokens=tmp_path / "tokens"))) as c:
+    with TestClient(app_for(make_settings(tmp_path / "tilt.db", api_tokens=tmp_path / "tokens"))) as c:
         bid = c.post("/api/boards", json=tiny_doc(), headers=bearer(WRITE)).json()["id"]
         c.post("/api/boards", json=tiny_doc(), headers=bearer(READ))
         c.get("/api/boards", headers=bearer("an-unknown-token-123"))

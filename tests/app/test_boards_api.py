@@ -108,12 +108,11 @@ def test_boards_carry_links_to_their_parts(shared_client):
 def test_heavy_generation_ends_within_its_work_budget_naming_what_to_lower(tmp_path):
     from fastapi.testclient import TestClient
 
-    from app.main import create_app
-    from service_support import make_settings
+    from service_support import app_for, make_settings
 
     # once 10.7 s of drawing 100 mazes of 168 cells a side before a 422
     heavy = {"board": "maze", "size": 168, "target_size": 197, "extra": 0, "glues": 1, "seed": 68923}
-    with TestClient(create_app(make_settings(tmp_path / "t.db", max_side=168, max_tiles=200))) as c:
+    with TestClient(app_for(make_settings(tmp_path / "t.db", max_side=168, max_tiles=200))) as c:
         r = c.post("/api/boards", json={"generate": heavy})
     # the budget (800,000 cells, about 2 s here) ends it after 28 boards
     assert r.status_code == 422 and r.json()["field"] == "generate.target_size", r.text

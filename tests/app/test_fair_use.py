@@ -8,8 +8,7 @@ from fastapi.testclient import TestClient
 from hypothesis import given, settings as hsettings, strategies as st
 
 from app.api.deps import RateLimit
-from app.main import create_app
-from service_support import create_board, make_settings, tiny_doc
+from service_support import app_for, create_board, make_settings, tiny_doc
 
 W1 = "writer-one-0123456789"
 W2 = "writer-two-0123456789"
@@ -43,7 +42,7 @@ def test_token_bucket_never_allows_more_than_burst_plus_rate_times_time(gaps: li
 def test_creating_beyond_the_rate_is_429_with_retry_after(tmp_path: Path) -> None:
     # open beyond loopback without tokens: the limits count per client address
     settings = make_settings(tmp_path / "tilt.db", create_burst=3, create_rate=0.01, host="0.0.0.0", allow_open=True)
-    with TestClient(create_app(settings)) as c:
+    with TestClient(app_for(settings)) as c:
         bid = create_board(c, tiny_doc())
         assert c.post("/api/jobs", json={"board_id": bid, "planner": "bfs", "timeout_s": 5}).status_code == 202
         assert c.post("/api/boards", json=tiny_doc()).status_code == 201
@@ -61,7 +60,7 @@ def test_creating_beyond_the_rate_is_429_with_retry_after(tmp_path: Path) -> Non
 def test_each_token_has_its_own_bucket(tmp_path: Path) -> None:
     (tmp_path / "tokens").write_text(f"one write {W1}\ntwo write {W2}\n")
     settings = make_settings(tmp_path / "tilt.db", create_burst=1, create_rate=0.01, api_tokens=tmp_path / "tokens")
-    with TestClient(create_app(settings)) as c:
+    with TestClient(app_for(settings)) as c:
         one, two = {"Authorization": f"Bearer {W1}"}, {"Authorization": f"Bearer {W2}"}
         assert c.post("/api/boards", json=tiny_doc(), headers=one).status_code == 201
         assert c.post("/api/boards", json=tiny_doc(), headers=one).status_code == 429
@@ -71,7 +70,7 @@ def test_each_token_has_its_own_bucket(tmp_path: Path) -> None:
 def test_active_jobs_per_submitter(tmp_path: Path) -> None:
     (tmp_path / "tokens").write_text(f"one write {W1}\ntwo write {W2}\n")
     settings = make_settings(tmp_path / "tilt.db", max_active_jobs=1, api_tokens=tmp_path / "tokens", workers=1)
-    with TestClient(create_app(settings)) as c:
+    with TestClient(app_for(settings)) as c:
         one, two = {"Authorization": f"Bearer {W1}"}, {"Authorization": f"Bearer {W2}"}
         bid = c.post("/api/boards", json=tiny_doc(), headers=one).json()["id"]
         slow = {"board_id": bid, "planner": "test-sleep", "timeout_s": 30}
@@ -99,7 +98,7 @@ def test_on_loopback_without_tokens_there_are_no_limits(tmp_path: Path) -> None:
     """One trusted local user: everything works as it did before fair use."""
     settings = make_settings(tmp_path / "tilt.db", create_burst=1, create_rate=0.01, max_active_jobs=1)
     assert not settings.fair_use
-    with TestClient(create_app(settings)) as c:
+    with TestClient(app_for(settings)) as c:
         bid = create_board(c, tiny_doc())
         assert c.post("/api/boards", json=tiny_doc()).status_code == 201
         slow = {"board_id": bid, "planner": "test-sleep", "timeout_s": 30}

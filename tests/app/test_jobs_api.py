@@ -9,8 +9,7 @@ import signal
 import pytest
 from fastapi.testclient import TestClient
 
-from app.main import create_app
-from service_support import create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc, wait_job, wait_progress
+from service_support import app_for, create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc, wait_job, wait_progress
 from tiltcore import formats
 from tiltcore.sim import verify
 
@@ -104,7 +103,7 @@ def test_cancel_kills_a_planner_that_ignores_its_stop_flag(client):
 
 
 def test_cancel_of_a_queued_job_takes_it_off_the_queue(tmp_path, long_doc):
-    with TestClient(create_app(make_settings(tmp_path / "t.db", workers=1))) as c:
+    with TestClient(app_for(make_settings(tmp_path / "t.db", workers=1))) as c:
         bid = create_board(c, long_doc)
         first = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
         second = submit(c, bid, planner="bfs", timeout_s=120)
@@ -156,7 +155,7 @@ def test_a_worker_killed_mid_job_fails_it_and_the_service_goes_on(client, long_d
 
 
 def test_a_job_over_its_memory_cap_fails_out_of_memory(tmp_path):
-    with TestClient(create_app(make_settings(tmp_path / "t.db", job_max_mb=200))) as c:
+    with TestClient(app_for(make_settings(tmp_path / "t.db", job_max_mb=200))) as c:
         bid = create_board(c, tiny_doc())
         job = wait_job(c, submit(c, bid, planner="test-hog", timeout_s=60)["id"])
         assert job["status"] == "failed" and "out of memory" in job["reason"], job
@@ -164,7 +163,7 @@ def test_a_job_over_its_memory_cap_fails_out_of_memory(tmp_path):
 
 
 def test_a_full_queue_answers_429(tmp_path, long_doc):
-    with TestClient(create_app(make_settings(tmp_path / "t.db", workers=1, max_queue=1))) as c:
+    with TestClient(app_for(make_settings(tmp_path / "t.db", workers=1, max_queue=1))) as c:
         bid = create_board(c, long_doc)
         running = wait_progress(c, submit(c, bid, planner="bfs", timeout_s=120)["id"])
         queued = submit(c, bid, planner="bfs", timeout_s=120)

@@ -184,6 +184,7 @@ class LocalPool:
             self._news.append(RunEvent("done", key, outcome=RunOutcome.ended(Status.FAILED, "worker launcher died")))
         self.restarts += 1
         time.sleep(min(5.0, 0.5 * self.restarts))
+        self._own = True  # a shared launcher that died is replaced by one of this pool's own
         self.launcher = self._new_launcher() if self._warm else None
 
     def close(self) -> None:
