@@ -12,8 +12,9 @@ from typing import Any, Callable
 import httpx
 
 CHROMIUM = Path("/usr/bin/chromium")
-#: Software WebGL (SwiftShader) renders the scene headless; tests run as root.
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
+#: Software WebGL (SwiftShader) renders the scene headless; tests run as root. The page's own
+#: content is rasterized on the CPU by Skia: through SwiftShader it cost the GPU process a third more.
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox", "--disable-gpu-rasterization"]
 VIEWPORT = {"width": 1280, "height": 800}
 
 
