@@ -183,8 +183,9 @@ def test_open_door_rule() -> None:
 
 def _serve(tmp_path: Path, **env: str) -> subprocess.Popen:
     path = os.pathsep.join([str(HERE), str(REPO), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    full = dict(os.environ, TILT_DB=str(tmp_path / "tilt.db"), TILT_VIEWER="0", TILT_WORKERS="1", PYTHONPATH=path,
-                **env)
+    # no job runs on these: without warm-up, the run launcher is never started
+    full = dict(os.environ, TILT_DB=str(tmp_path / "tilt.db"), TILT_VIEWER="0", TILT_WORKERS="1", TILT_JOB_WARM="0",
+                PYTHONPATH=path, **env)
     for key in ("TILT_API_TOKENS", "TILT_ALLOW_OPEN"):
         if key not in env:
             full.pop(key, None)
