@@ -21,7 +21,10 @@ __all__ = ["DaskExecutor", "Dispatcher", "Executor", "LocalExecutor", "create_ex
 
 
 def create_executor(settings: Settings, store: Store, launcher: Launcher | None = None) -> Executor:
-    """The executor the settings ask for: Dask if a scheduler is set, else local processes (from ``launcher`` if given)."""
+    """The executor the settings ask for: Dask if a scheduler is set, else local processes.
+
+    ``launcher``: one to fork the local runs from (see :func:`app.main.create_app`).
+    """
     if settings.dask_scheduler:
         return DaskExecutor(settings, store)
     return LocalExecutor(

@@ -9,7 +9,8 @@ import signal
 import pytest
 from fastapi.testclient import TestClient
 
-from service_support import app_for, create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc, wait_job, wait_progress
+from service_support import (app_for, create_board, make_settings, process_gone, seeded_doc, submit, tiny_doc,
+                             wait_job, wait_progress)
 from tiltcore import formats
 from tiltcore.sim import verify
 

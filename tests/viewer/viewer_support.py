@@ -14,7 +14,8 @@ import httpx
 CHROMIUM = Path("/usr/bin/chromium")
 #: Software WebGL (SwiftShader) renders the scene headless; tests run as root. The page's own
 #: content is rasterized on the CPU by Skia: through SwiftShader it cost the GPU process a third more.
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox", "--disable-gpu-rasterization"]
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
+                 "--disable-gpu-rasterization"]
 #: A laptop's window: every frame SwiftShader draws costs CPU by the pixel (960x600 puts tiles under the panel).
 VIEWPORT = {"width": 1152, "height": 720}
 
