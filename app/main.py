@@ -250,7 +250,8 @@ def create_app(settings: Settings | None = None, announce: bool = False, launche
 
     ``launcher``: a run launcher for the local executor to share instead of
     starting its own (a program that makes several apps keeps one warm
-    launcher for all of them); it is left running when the app stops.
+    launcher for all of them); its own warm-up, niceness and planner modules
+    stand for the settings' ones, and it is left running when the app stops.
 
     Raises :class:`SettingsError` for a planner module that does not import
     and for a tokens file that cannot be used (naming the file and the line).

@@ -177,6 +177,20 @@ def test_a_pool_without_warm_up_starts_its_launcher_with_the_first_run(tiny):
         pool.close()
 
 
+def test_a_pool_whose_shared_launcher_dies_goes_on_with_its_own(tiny):
+    shared = Launcher(warm=False).start()
+    assert shared.wait_ready(120)
+    pool = LocalPool(1, launcher=shared, warm=False)
+    try:
+        shared.stop()
+        assert pool.events(0.1) == [] and pool.launcher is None and pool.stats()["launcher_restarts"] == 1
+        assert [o.status for _, o in run_all([Task(1, tiny, "bfs", 10)], pool)] == [Status.SOLVED]
+        own = pool.launcher
+    finally:
+        pool.close()
+    assert own is not None and process_gone(own.pid)  # the pool stops the launcher it started
+
+
 def test_an_outcome_survives_a_round_trip_through_a_dict(launcher, tiny):
     out = run(tiny, "bfs", 10, launcher=launcher)
     back = RunOutcome.from_dict(out.to_dict())
