@@ -13,11 +13,14 @@ import pytest
 from tiltcore import formats, planners, runs  # noqa: F401 -- runs: the members' way to a cluster
 from tiltcore.planners.base import NODES_PER_SECOND, Limits
 from tiltcore.planners.members import budgets
+from tiltcore.planners.speculate import Speculation
+from tiltcore.result import Result
 
 TILT = str(Path(sys.executable).parent / "tilt")
 P1 = "p1/maze_4_20_1_3_notfixed_1.json"
 #: A p3 instance whose first member, mmpt, does not answer in its share; mmp with spare tiles,
-#: the second, does (with about 550,000 nodes), so members run side by side with two workers.
+#: the second, does (with about 550,000 nodes), so members run side by side with two workers,
+#: and the second one's plan is refined while the first one still runs.
 LATER = "p3/cave_20_160_10_3_notfixed_1.json"
 LATER_NODES = 8_000_000
 
@@ -66,15 +69,16 @@ def test_auto_plans_alike_by_its_time_limit_or_by_nodes_and_at_any_speed(instanc
 def one_worker(instances_dir):
     """``auto`` on LATER with one worker, where a later member of the schedule answers: what every other way must give."""
     inst = formats.load(instances_dir / LATER)
-    return inst, planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 1, "shorten": False})
+    return inst, planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 1})
 
 
 def test_workers_give_the_plan_of_one_worker(one_worker) -> None:
     inst, one = one_worker
-    two = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 2, "shorten": False})
+    two = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 2})
     assert one.status == two.status == "solved" and not one.capped and not two.capped
     assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt", "mmp:spares"]
-    assert (two.moves, two.nodes) == (one.moves, one.nodes)
+    assert one.extra["length_after"] < one.extra["length_before"] and two.extra.get("refined_ahead")
+    assert (two.moves, two.nodes, two.lower_bound) == (one.moves, one.nodes, one.lower_bound)
     assert two.extra["tried"] == [{**r, "seconds": t["seconds"]} for r, t in zip(one.extra["tried"], two.extra["tried"])]
 
 
@@ -98,8 +102,7 @@ def test_tilt_solve_refuses_no_workers_and_a_cluster_for_one_planner(instances_d
 
 def test_a_dask_cluster_gives_the_plan_of_one_worker(one_worker) -> None:
     inst, local = one_worker
-    remote = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES,
-                            options={"shorten": False, "dask": "local", "workers": 2})
+    remote = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"dask": "local", "workers": 2})
     assert remote.status == "solved" and remote.extra.get("dask") and not remote.capped
     assert (remote.moves, remote.nodes) == (local.moves, local.nodes)
     assert [r["nodes"] for r in remote.extra["tried"]] == [r["nodes"] for r in local.extra["tried"]]
@@ -121,3 +124,25 @@ def test_members_that_find_no_room_on_the_cluster_run_here_with_the_same_plan(in
                                 options={**options, "dask": empty.scheduler_address})
     assert remote.extra.get("dask") and not remote.capped
     assert (remote.status, remote.moves, remote.nodes) == (local.status, local.moves, local.nodes)
+
+
+def test_a_speculation_hands_over_what_it_found_and_ends_when_dropped() -> None:
+    def polish(out: Result, lim: Limits, procs) -> None:
+        lim.charge(7)
+        out.moves, out.extra["length_after"] = out.moves[:1], 1
+
+    out = Result("solved", moves="NE")
+    spec = Speculation(polish, out, Limits(max_nodes=100).forked(40, None), ("NE", 40), 2)
+    assert spec.holds(("NE", 40)) and not spec.holds(("NE", 41))
+    limits = Limits(max_nodes=100)
+    limits.charge(40)
+    assert spec.take(out, limits)
+    assert (out.moves, out.extra, limits.spent) == ("N", {"length_after": 1}, 47)
+
+    def forever(out: Result, lim: Limits, procs) -> None:
+        while lim.check() is None:
+            time.sleep(0.01)
+
+    spec = Speculation(forever, Result("solved", moves="N"), Limits().forked(0, None), (), 2)
+    spec.drop()
+    assert spec.proc.exitcode == 0  # it stopped when asked, not killed

@@ -103,6 +103,13 @@ class Limits:
         child._parent = None
         return child
 
+    def forked(self, spent: int, stop: StopFn) -> "Limits":
+        """These limits as a forked process working ahead sees them: the same deadline and node
+        budget, ``spent`` nodes charged already, ``stop`` its stop flag, no progress and no parent."""
+        child = Limits(None, self.max_nodes, self.max_mb, stop)
+        child.start, child.deadline, child.spent = self.start, self.deadline, int(spent)
+        return child
+
     def charge(self, nodes: int) -> None:
         """Count ``nodes`` of finished work here and in the limits this part was made from."""
         lim: Limits | None = self

@@ -129,12 +129,19 @@ def in_turn(instance: Instance, plan: list[str], nodes: list[int | None], limits
     return runs
 
 
+#: Told of a plan that will count if the members before it end at their shares: ``(run, the runs
+#: before it that have ended, the nodes they will all have charged with it)`` (speculate.py).
+AnsweredFn = Callable[[Run, list[Run], int], None]
+
+
 def side_by_side(
     instance: Instance, plan: list[str], nodes: list[int | None], limits: Limits, runner: "Runner",
+    answered: AnsweredFn | None = None,
 ) -> tuple[list[Run], int]:
     """The members on ``runner`` (forked processes, or a cluster), as many at once as it has room for:
     the runs :func:`in_turn` would make, in order, and the nodes of the runs beside them that were
-    stopped or came too late to count."""
+    stopped or came too late to count. ``answered`` hears of a plan found while members before it
+    still run."""
     done: dict[int, Run] = {}
     wasted = 0
     first = len(plan)  # the earliest member with a verdict so far
@@ -172,6 +179,9 @@ def side_by_side(
                     first = k
                     for j in [j for j in runner.running if j > k]:
                         wasted += runner.stop(j).nodes
+                    if answered is not None and run.result.status == Status.SOLVED and runner.running:
+                        ended = [done[i] for i in range(k) if i in done]
+                        answered(run, ended, sum(done[i].nodes if i in done else nodes[i] for i in range(k + 1)))
             limits.report(limits.spent + sum(r.nodes for r in done.values()), len(runner.running), None,
                           "members: " + ", ".join(plan[k] for k in sorted(runner.running)))
     finally:

@@ -26,10 +26,11 @@ from ..model import Instance
 from ..result import Status
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .members import (
-    VARIANTS, Forked, budgets, cluster_runner, in_turn, member_options, run_member, side_by_side,
+    VARIANTS, Forked, Run, budgets, cluster_runner, in_turn, member_options, run_member, side_by_side,
 )
 from .refine import keep_bound, refine
-from .shorten import shorten_nodes
+from .shorten import Workers, shorten_nodes
+from .speculate import Speculation
 
 #: Nodes shared out when the caller gave neither a node budget nor a time limit.
 NOMINAL = 60 * NODES_PER_SECOND
@@ -124,6 +125,34 @@ def member(instance: Instance, label: str, limits: Limits, options: dict) -> Res
     return run_member(instance, label, limits, {**options, "shorten": False, "improve": False})
 
 
+def refine_nodes(out: Result, limits: Limits, total: int) -> int | None:
+    """Nodes refining ``out`` may take once planning has charged its nodes to ``limits``."""
+    # shortening may not turn a fast answer into a slow one: it gets a few
+    # times the nodes of planning (at least SHORTEN_MIN or REFINE_MIN)
+    floor = SHORTEN_MIN if len(out.moves) >= LONG_PLAN else REFINE_MIN
+    return shorten_nodes(limits, total, cap=max(floor, round(SHORTEN_FACTOR * limits.spent)))
+
+
+def refined_by(out: Result, limits: Limits, total: int) -> tuple:
+    """All that refining ``out`` under ``limits`` depends on, but the instance and the options."""
+    nodes = refine_nodes(out, limits, total)
+    return out.moves, out.lower_bound, nodes if not nodes else limits.sub(nodes).nodes_left(), limits.capped
+
+
+def polish(instance: Instance, out: Result, limits: Limits, options: dict, label: str, total: int,
+           workers: Workers) -> None:
+    """Refine the plan of ``out``, member ``label``'s, in place (refine.py) within its share of ``total``."""
+    improve = bool(options.get("improve"))
+    if not (options.get("shorten", True) or improve):
+        return
+    budget = refine_nodes(out, limits, total)
+    if budget > 0 or improve:  # long plans get no other planner's plans
+        refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), label, budget,
+               improve=improve, others=len(out.moves) < LONG_PLAN, workers=workers)
+    else:
+        out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
+
+
 @register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
 def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     plan = schedule(instance)
@@ -134,14 +163,45 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     nodes = budgets(plan, total, budgeted)
     workers = max(1, int(options.get("workers", 1)))
     given = member_options(options)
-    if options.get("dask"):  # the members on a cluster's workers
-        with cluster_runner(str(options["dask"]), options.get("dask_security"), workers, limits.max_mb, instance,
-                            given) as runner:
-            runs, beside = side_by_side(instance, labels, nodes, limits, runner)
-    elif workers > 1 and len(plan) > 1:
-        runs, beside = side_by_side(instance, labels, nodes, limits, Forked(instance, given, limits.max_mb, workers))
-    else:
-        runs, beside = in_turn(instance, labels, nodes, limits, given), 0
+    ahead: list[Speculation] = []
+
+    def answered(run: Run, ended: list[Run], spent: int) -> None:
+        """A plan that counts if the members still running before it fail: refined on the free core."""
+        for old in ahead:  # an answer earlier in the schedule: a guess about a later one no longer holds
+            old.drop()
+        ahead.clear()
+        if options.get("shorten", True) and not options.get("improve") and runner.room() > 0:
+            out = Result("solved", moves=run.result.moves, lower_bound=run.result.lower_bound)
+            keep_bound(out, max((r.result.lower_bound for r in ended if r.result.lower_bound is not None),
+                                default=None))
+            guess = limits.forked(limits.spent + spent, None)
+
+            def then(res: Result, lim: Limits, procs: Workers) -> None:
+                polish(instance, res, lim, options, run.label, total, procs)
+
+            ahead.append(Speculation(then, out, guess, refined_by(out, guess, total), workers))
+
+    try:
+        if options.get("dask"):  # the members on a cluster's workers
+            with cluster_runner(str(options["dask"]), options.get("dask_security"), workers, limits.max_mb,
+                                instance, given) as runner:
+                runs, beside = side_by_side(instance, labels, nodes, limits, runner)
+        elif workers > 1 and len(plan) > 1:
+            runner = Forked(instance, given, limits.max_mb, workers)
+            runs, beside = side_by_side(instance, labels, nodes, limits, runner, answered)
+        else:
+            runs, beside = in_turn(instance, labels, nodes, limits, given), 0
+        return conclude(instance, runs, beside, limits, options, total, ahead)
+    finally:
+        for spec in ahead:
+            spec.drop()
+
+
+def conclude(instance: Instance, runs: list[Run], beside: int, limits: Limits, options: dict, total: int,
+             ahead: list[Speculation]) -> Result:
+    """auto's result from its members' runs: the last one's plan refined (by a speculation in
+    ``ahead`` whose guess held, or here), its proof that there is none, or why it stopped."""
+    workers = max(1, int(options.get("workers", 1)))
     tried = [r.row() for r in runs]
     extra = {"tried": tried, **({"dask": True} if options.get("dask") else {"workers": workers})}
     if beside:
@@ -151,23 +211,15 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     bound = max(bounds, default=None)  # the best lower bound a member proved
     last = runs[-1] if runs else None
     if last is not None and last.result.status == Status.SOLVED:
-        planning = limits.spent
-        out = Result("solved", moves=last.result.moves, nodes=planning, peak_mb=peak,
+        out = Result("solved", moves=last.result.moves, nodes=limits.spent, peak_mb=peak,
                      extra={"used": last.label.partition(":")[0], **extra}, lower_bound=last.result.lower_bound)
         keep_bound(out, bound)
-        improve = bool(options.get("improve"))
-        if options.get("shorten", True) or improve:
-            # shortening may not turn a fast answer into a slow one: it
-            # gets a few times the nodes of planning (at least SHORTEN_MIN
-            # or REFINE_MIN); long plans get no other planner's plans
-            long = len(out.moves) >= LONG_PLAN
-            cap = max(SHORTEN_MIN if long else REFINE_MIN, round(SHORTEN_FACTOR * planning))
-            budget = shorten_nodes(limits, total, cap=cap)
-            if budget > 0 or improve:
-                refine(instance, out, limits, lambda other, lim: member(instance, other, lim, options), last.label,
-                       budget, improve=improve, others=not long, workers=1 if options.get("dask") else workers)
-            else:
-                out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
+        due = refined_by(out, limits, total)
+        spec = next((s for s in ahead if s.holds(due)), None)
+        if spec is not None and spec.take(out, limits):
+            out.extra["refined_ahead"] = True
+        else:
+            polish(instance, out, limits, options, last.label, total, 1 if options.get("dask") else workers)
         out.nodes = limits.spent
         return out
     if last is not None and last.result.status in (Status.INFEASIBLE, Status.CANCELLED):

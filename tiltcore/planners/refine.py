@@ -33,7 +33,7 @@ from typing import Callable
 from ..model import Instance
 from ..sim import verify
 from .base import Limits, Result
-from .shorten import Shortener
+from .shorten import Shortener, Workers
 
 #: Plans longer than this get no exact search from the start: on the
 #: instances where plans are that long, A* on h_GD does not finish in time.
@@ -63,7 +63,8 @@ RunFn = Callable[[str, Limits], Result]
 class Refiner:
     """Keeps the shortest plan of one solved result and what has been proved about it."""
 
-    def __init__(self, instance: Instance, result: Result, limits: Limits, report: bool = False, workers: int = 1):
+    def __init__(self, instance: Instance, result: Result, limits: Limits, report: bool = False,
+                 workers: Workers = 1):
         self.instance = instance
         self.result = result
         self.limits = limits
@@ -141,7 +142,7 @@ class Refiner:
 
 def refine(
     instance: Instance, result: Result, limits: Limits, run: RunFn, used: str, budget: int | None,
-    improve: bool = False, others: bool = True, workers: int = 1,
+    improve: bool = False, others: bool = True, workers: Workers = 1,
 ) -> None:
     """Shorten a solved ``result`` in place (module docstring, steps 1-4) within ``budget`` nodes (None: no cap).
 

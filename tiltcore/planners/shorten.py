@@ -25,7 +25,7 @@ returns a plan that does not end assembled when the input did.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, Union
 
 import numpy as np
 
@@ -42,6 +42,8 @@ from .bounds import h_gd, search_bound
 if TYPE_CHECKING:
     from .base import Result
 
+#: Processes a pass may use: a number, or a function asked when each pass starts.
+Workers = Union[int, Callable[[], int]]
 #: Window lengths tried, in this order.
 WINDOWS = (8, 16, 32, 64, 128)
 #: Nodes one window search may store.
@@ -52,11 +54,12 @@ class Shortener:
     """Rewrites plans of one instance (see module docstring)."""
 
     def __init__(self, instance: Instance, a: Arrays | None = None, window_nodes: int = WINDOW_NODES,
-                 workers: int = 1):
+                 workers: Workers = 1):
         self.a = a or compile_instance(instance)
         a = self.a
         self.window_nodes = window_nodes
         #: Processes a pass of window searches may use (ahead.py): the same plan with any number.
+        #: A function gives the number when each pass starts (fewer while other work runs beside).
         self.workers = workers
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
@@ -178,7 +181,7 @@ class Shortener:
         L = len(moves)
         step = max(1, w // 2)
         spans = [(i, min(i + w, L)) for i in range(0, L, step) if min(i + w, L) - i >= 2]
-        helpers = helpers_for(self.workers, len(spans))
+        helpers = helpers_for(self.workers() if callable(self.workers) else self.workers, len(spans))
         ahead = None
         if helpers:
             def search(i: int, j: int, lim: Limits) -> tuple[str, str, int, float]:
