@@ -9,6 +9,11 @@ and the median wall time of more workers against one over the instances
 one worker takes more than 3 s for.
 
     .venv/bin/python bench/workers.py --set p3 --timeout 60 [--workers 1 2] [--busy 2] [--limit N]
+
+With ``--nodes N`` every solve gets a node budget of N and the timeout is
+only its cap: the same work on a machine too slow for the time limit (a
+limit of T seconds shares out T x 400,000 nodes). ``--only`` picks
+instances by name, ``--out`` writes the rows and summary elsewhere.
 """
 
 from __future__ import annotations
@@ -30,11 +35,12 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
 
 
-def solve(path: Path, timeout: float, workers: int) -> dict:
+def solve(path: Path, timeout: float, workers: int, nodes: int | None = None) -> dict:
     tilt = Path(sys.executable).parent / "tilt"
     t0 = time.perf_counter()
+    budget = ["--nodes", str(nodes)] if nodes else []
     proc = subprocess.run([str(tilt), "solve", str(path), "--planner", "auto", "--timeout", str(timeout), "--json",
-                           "--quiet", "--workers", str(workers)], capture_output=True, text=True)
+                           "--quiet", "--workers", str(workers), *budget], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     try:
         r = json.loads(proc.stdout)
@@ -46,7 +52,7 @@ def solve(path: Path, timeout: float, workers: int) -> dict:
         "moves_sha": hashlib.sha256(moves.encode()).hexdigest()[:16] if moves else None,
         "replayed": bool(moves) and verify(formats.load(path), moves), "nodes": r.get("nodes"),
         "capped": r.get("capped"), "seconds": r.get("seconds"), "wall_s": round(wall, 2),
-        "used": (r.get("extra") or {}).get("used"), "load": round(os.getloadavg()[0], 2),
+        "used": r.get("used"), "load": round(os.getloadavg()[0], 2), "refined_ahead": bool(r.get("refined_ahead")),
     }
 
 
@@ -55,11 +61,12 @@ def busy(count: int) -> list[subprocess.Popen]:
     return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
 
 
-def summary(rows: list[dict], timeout: float) -> str:
+def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
     configs = sorted({(r["workers"], r["busy"]) for r in rows})
     by = {(r["instance"], r["workers"], r["busy"]): r for r in rows}
     names = sorted({r["instance"] for r in rows})
-    lines = [f"# auto with workers, {len(names)} instances at {timeout:g} s", "",
+    at = f"{nodes:,} nodes (at most {timeout:g} s)" if nodes else f"{timeout:g} s"
+    lines = [f"# auto with workers, {len(names)} instances at {at}", "",
              "| workers | busy processes | answered | capped | median wall s (answered) |", "|---|---|---|---|---|"]
     for w, b in configs:
         got = [by[(n, w, b)] for n in names if (n, w, b) in by]
@@ -89,10 +96,14 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--busy", type=int, default=0, help="also run one worker beside this many busy processes")
     ap.add_argument("--limit", type=int)
+    ap.add_argument("--nodes", type=int, help="node budget of each solve; the timeout is then only its cap")
+    ap.add_argument("--only", nargs="+", help="instances by name (without .json)")
+    ap.add_argument("--out", type=Path, help="rows to this .jsonl (summary beside it) instead of bench/results")
     args = ap.parse_args()
     files = sorted(p for p in (ROOT / "bench" / "instances" / args.set).glob("*.json") if p.name != "manifest.json")
+    files = [p for p in files if not args.only or p.stem in args.only]
     files = files[: args.limit] if args.limit else files
-    out = RESULTS / f"workers_{args.set}.jsonl"
+    out = args.out or RESULTS / f"workers_{args.set}.jsonl"
     rows = []
     configs = [(w, 0) for w in args.workers] + ([(1, args.busy)] if args.busy else [])
     with out.open("w") as f:
@@ -100,7 +111,8 @@ def main() -> None:
             hogs = busy(load)
             try:
                 for path in files:
-                    row = {**solve(path, args.timeout, workers), "busy": load, "timeout": args.timeout}
+                    row = {**solve(path, args.timeout, workers, args.nodes), "busy": load, "timeout": args.timeout,
+                           "max_nodes": args.nodes}
                     rows.append(row)
                     f.write(json.dumps(row) + "\n")
                     f.flush()
@@ -109,7 +121,7 @@ def main() -> None:
             finally:
                 for h in hogs:
                     h.kill()
-    text = summary(rows, args.timeout)
+    text = summary(rows, args.timeout, args.nodes)
     out.with_suffix(".md").write_text(text)
     print(text)
 

@@ -28,6 +28,15 @@ Glues = tuple[Glue, Glue, Glue, Glue]
 #: Direction index (N, E, S, W) -> (dx, dy); opposite edge of each.
 STEPS: tuple[Cell, ...] = tuple(VECTORS.values())
 OPPOSITE = (2, 3, 0, 1)
+#: Checks a search down from X may make along the last way down before the usual search runs.
+WARM_CHECKS = 2_000
+#: Checks one search down from X may make before it counts as failed, and for targets of
+#: LARGE_ORDERS tiles or more: there nearly every search that runs that far never gets down
+#: (p4: 1 of 169 such searches of a 60-tile target found a way, within 20,000 checks), and the
+#: searches that failed at 200,000 took most of the planning time (35 of 60 s).
+ORDER_CHECKS = 200_000
+LARGE_ORDER_CHECKS = 20_000
+LARGE_ORDERS = 40
 
 
 class OutOfDraws(Exception):
@@ -237,7 +246,9 @@ class BuildingOrders:
             self._fast = Deconstructor(self.cells, self.bonded, self._catch_table(), walls, self.seed)
             self._whole = self.connected(self.full)
         #: Checks one search down from X may make before it counts as failed.
-        self.budget = 200_000
+        self.budget = ORDER_CHECKS if n < LARGE_ORDERS else LARGE_ORDER_CHECKS
+        #: Tiles in the order the last search that got down removed them (see :meth:`_down_to`).
+        self._last_removed: list[int] = []
 
     def _catch_table(self) -> np.ndarray:
         """``out[i, j, d]``: tile j's glue on side d would catch tile i (which faces it with side d+2)."""
@@ -378,9 +389,17 @@ class BuildingOrders:
         if not self._whole:
             return False
         assert self._fast is not None
-        code, removals = self._fast.down_to(mask, self.priorities(mask), self.budget, self.pairs)
+        code, removals = 0, []
+        if self._last_removed:
+            # the last way down, less the tiles now kept, is a way down most often: tried first, cheaply
+            first = [i for i in self._last_removed if not mask >> i & 1]
+            prio = np.array(first + [i for i in range(len(self.cells)) if i not in set(first)], np.int64)
+            code, removals = self._fast.down_to(mask, prio, WARM_CHECKS, self.pairs)
+        if code != 1:
+            code, removals = self._fast.down_to(mask, self.priorities(mask), self.budget, self.pairs)
         if code != 1:
             return False
+        self._last_removed = [i for group in removals for i in group]
         cur = self.full
         for group in removals:  # every set on the way down is completable too
             cur &= ~self.bits(group)
