@@ -122,3 +122,15 @@ def test_enumeration_stops_at_its_deadline() -> None:
     square = [(x, y) for x in range(4) for y in range(4)]
     with pytest.raises(TimeoutError):
         list(BuildingOrders({c: STICKY for c in square}, RULES, expired=lambda: True).orders())
+
+
+def test_a_search_down_from_x_tries_the_last_way_down_first_and_answers_alike() -> None:
+    square = [(x, y) for x in range(7) for y in range(7)]  # 49 tiles: a large target's budget
+    warm = BuildingOrders({c: STICKY for c in square}, RULES)
+    order = next(warm.orders())
+    assert_valid_order(order, square)
+    mask = 0
+    for c in order[:12]:
+        mask |= 1 << warm.index[c]
+        cold = BuildingOrders({c: STICKY for c in square}, RULES)
+        assert warm.extensions(mask) == cold.extensions(mask)
