@@ -114,6 +114,20 @@ def test_bfs_distance_ignores_blocked_cells() -> None:
     assert d[a.cell(1, 0)] == 1 and d[a.cell(3, 0)] == -1
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_reaches_says_what_the_distances_say(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    board = rng.random((9, 11)) < 0.35
+    board[0, 0] = False
+    inst = Instance(Board(11, 9, board), (Tile(0, 0),), GlueRules(), ((0, 0),))
+    a = compile_instance(inst)
+    start = int(rng.integers(0, a.blocked.shape[0]))
+    goal = rng.random(a.blocked.shape[0]) < 0.02
+    dist = grid.bfs_distance(a.blocked, np.array([start]), a.offs)
+    assert grid.reaches(a.blocked, start, goal, a.offs) == bool((dist[goal] >= 0).any())
+
+
 def test_stored_node_costs_are_compact(instances_dir) -> None:
     from tiltcore import formats
     from tiltcore.planners.base import Limits

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..building import BuildingOrders, drawn_tilings
 from ..engine import goals as Gl
-from ..engine.grid import bfs_distance
+from ..engine.grid import bfs_distance, reaches
 from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
@@ -329,10 +329,14 @@ class Builder(StepGoals):
         a, sc = self.a, self.scratch
         labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
         labels = sc.labels.copy()
+        free = labels[: a.n] != labels[0]
         for c in left:
             lo, hi = self.groups.get(kinds[c], (0, 0))
-            dist = self._dfp_map(state, kinds[c], c)
-            if not any(labels[i] != labels[0] and dist[state[i]] >= 0 for i in range(lo, hi)):
+            blocked = a.blocked.copy()
+            Gl.catching_cells(state, labels, labels[0], a.kind, kinds[c], a.stick, a.offs, a.blocked, c, blocked)
+            goal = np.zeros(blocked.shape[0], np.bool_)
+            goal[state[lo:hi][free[lo:hi]]] = True
+            if not reaches(blocked, c, goal, a.offs):
                 return True
         return False
 
