@@ -393,7 +393,8 @@ class BuildingOrders:
         if self._last_removed:
             # the last way down, less the tiles now kept, is a way down most often: tried first, cheaply
             first = [i for i in self._last_removed if not mask >> i & 1]
-            prio = np.array(first + [i for i in range(len(self.cells)) if i not in set(first)], np.int64)
+            taken = set(first)
+            prio = np.array(first + [i for i in range(len(self.cells)) if i not in taken], np.int64)
             code, removals = self._fast.down_to(mask, prio, WARM_CHECKS, self.pairs)
         if code != 1:
             code, removals = self._fast.down_to(mask, self.priorities(mask), self.budget, self.pairs)

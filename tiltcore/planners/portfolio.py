@@ -14,7 +14,9 @@ refinement proved.
 
 Shares are of nodes (base.work_left: the node budget, or the time limit at
 a fixed number of nodes a second), so the plan is the same on any machine
-as long as the time limit, only a cap, does not cut the run short.
+as long as the time limit, only a cap, does not cut the run short. On
+several workers the members run side by side, and a later member's plan
+may be refined while the members before it still run (speculate.py).
 """
 
 from __future__ import annotations
