@@ -116,16 +116,19 @@ def test_bfs_distance_ignores_blocked_cells() -> None:
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1))
-def test_reaches_says_what_the_distances_say(seed: int) -> None:
+def test_a_one_cell_shape_reaches_a_mask_where_the_distances_say(seed: int) -> None:
     rng = np.random.default_rng(seed)
     board = rng.random((9, 11)) < 0.35
     board[0, 0] = False
     inst = Instance(Board(11, 9, board), (Tile(0, 0),), GlueRules(), ((0, 0),))
     a = compile_instance(inst)
     start = int(rng.integers(0, a.blocked.shape[0]))
-    goal = rng.random(a.blocked.shape[0]) < 0.02
+    goal = (rng.random(a.blocked.shape[0]) < 0.02).astype(np.uint8)
     dist = grid.bfs_distance(a.blocked, np.array([start]), a.offs)
-    assert grid.reaches(a.blocked, start, goal, a.offs) == bool((dist[goal] >= 0).any())
+    seen, queue = np.zeros(a.blocked.shape[0], np.uint8), np.empty(a.blocked.shape[0], np.int64)
+    found, _ = grid.reaches_mask(np.zeros(1, np.int64), 1, start, a.blocked, goal, a.offs, seen, queue)
+    assert a.blocked[start] or found == bool((dist[goal == 1] >= 0).any())
+    assert not seen.any()
 
 
 def test_stored_node_costs_are_compact(instances_dir) -> None:

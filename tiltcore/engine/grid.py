@@ -39,39 +39,6 @@ def bfs_distance(blocked, sources, offs):
 
 
 @njit(cache=True)
-def reaches(blocked, start, goal, offs):
-    """True if a path over open cells leads from ``start`` to a cell marked in ``goal``.
-
-    The breadth-first search of :func:`bfs_distance`, ended at the first
-    goal cell: asking whether any of a few tiles can get somewhere seldom
-    needs the whole board.
-    """
-    if blocked[start]:
-        return False
-    if goal[start]:
-        return True
-    n = blocked.shape[0]
-    seen = np.zeros(n, dtype=np.bool_)
-    queue = np.empty(n, dtype=np.int64)
-    seen[start] = True
-    queue[0] = start
-    head = 0
-    tail = 1
-    while head < tail:
-        c = queue[head]
-        head += 1
-        for d in range(4):
-            m = c + offs[d]
-            if not seen[m] and not blocked[m]:
-                if goal[m]:
-                    return True
-                seen[m] = True
-                queue[tail] = m
-                tail += 1
-    return False
-
-
-@njit(cache=True)
 def fits(anchor, rel, size, blocked):
     """True if the shape placed at ``anchor`` covers only open cells."""
     for k in range(size):

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..building import BuildingOrders, drawn_tilings
 from ..engine import goals as Gl
-from ..engine.grid import bfs_distance, reaches
+from ..engine.grid import bfs_distance, reaches_mask
 from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
@@ -330,13 +330,16 @@ class Builder(StepGoals):
         labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
         labels = sc.labels.copy()
         free = labels[: a.n] != labels[0]
+        one = np.zeros(1, np.int64)  # a one-cell shape: the search stops at the first free tile it meets
+        seen = np.zeros(a.blocked.shape[0], np.uint8)
+        queue = np.empty(a.blocked.shape[0], np.int64)
         for c in left:
             lo, hi = self.groups.get(kinds[c], (0, 0))
             blocked = a.blocked.copy()
             Gl.catching_cells(state, labels, labels[0], a.kind, kinds[c], a.stick, a.offs, a.blocked, c, blocked)
-            goal = np.zeros(blocked.shape[0], np.bool_)
-            goal[state[lo:hi][free[lo:hi]]] = True
-            if not reaches(blocked, c, goal, a.offs):
+            tiles = np.zeros(blocked.shape[0], np.uint8)
+            tiles[state[lo:hi][free[lo:hi]]] = True
+            if blocked[c] or not reaches_mask(one, 1, c, blocked, tiles, a.offs, seen, queue)[0]:
                 return True
         return False
 
