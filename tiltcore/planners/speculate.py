@@ -57,7 +57,10 @@ class Speculation:
         stopped = False
         while not self.conn.poll(POLL):  # a process that died closes its end: poll says so
             if not stopped and limits.check() is not None:
-                self.conn.send("stop")
+                try:
+                    self.conn.send("stop")
+                except OSError:  # it ended just now: poll will say so
+                    pass
                 stopped = True
             limits.report(limits.spent, 0, None, "refining the plan")
         try:
