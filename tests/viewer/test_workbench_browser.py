@@ -98,8 +98,11 @@ def test_new_board_from_the_panel_appears_in_the_api(service, tabs):
     assert s.instance.board.width == 24
 
     pick(page, "Preset", "InstanceSet2")  # a member of the paper's second set fills the fields
-    params = wait_for(lambda: s.workbench.new_board.parameters()["size"] in (40, 80, 120) and
-                      s.workbench.new_board.parameters(), 10, "the preset's parameters")
+
+    panel = s.workbench.new_board  # the preset fills its fields one by one, then says its name
+    params = wait_for(lambda: "InstanceSet2" in panel.preset_html.content and panel.parameters(), 10,
+                      "the preset's parameters")
+    assert params["size"] in (40, 80, 120)
     assert params["target_size"] in (5, 10, 13, 15) and params["glues"] in (1, 3, 5)
 
 
