@@ -114,7 +114,7 @@ def _configurations(a, states: list[np.ndarray]) -> list:
             child = np.zeros(a.n, a.dtype)
             moved = kernels.full_step(
                 state, d, a.kind, a.fixed, a.has_seed, a.stick, a.blocked, a.offs, s.occ, s.labels,
-                s.blocked_poly, s.stack, child,
+                s.blocked_poly, s.stack, s.poly_start, s.poly_tiles, child,
             )
             row["steps"].append([bool(moved), _ints(child)])
         canon = state.copy()

@@ -11,6 +11,8 @@ from tiltcore.engine import grid, kernels, store
 from tiltcore.engine.arrays import compile_instance
 from tiltcore.engine.search import Search
 from tiltcore.model import Board, GlueRules, Instance, Tile
+from tiltcore.planners.base import Limits
+from tiltcore.sim import Simulator
 
 A = ("A", "A", "A", "A")
 B = ("B", None, None, None)
@@ -318,3 +320,31 @@ def test_a_projected_search_tells_states_apart_by_the_kept_kinds_alone(instances
         here = sim.pos.copy()
         kernels.canonicalize(here, a.group_start)
         assert np.array_equal(here, s.D.states[node])
+
+
+def test_a_search_over_more_polyominoes_than_a_mask_holds_stores_the_simulators_states() -> None:
+    # 80 single tiles in a walled 12x12 box: more polyominoes than one int64 mask tells apart, so
+    # the loop makes children through step_positions; every stored state is the replay of its path
+    rows = ["#" * 12] + ["#" + "." * 10 + "#"] * 10 + ["#" * 12]
+    board = Board(12, 12, [[c == "#" for c in row] for row in rows])
+    cells = [(x, y) for y in range(1, 11) for x in range(1, 11)]
+    rng = np.random.default_rng(5)
+    picked = [cells[i] for i in rng.permutation(len(cells))[:80]]
+    tiles = tuple(Tile(x, y, ("A" if i % 7 == 0 else None, None, None, None)) for i, (x, y) in enumerate(picked))
+    # nothing bonds (no glue B), so the two-cell target is never assembled: nothing ends the search early
+    inst = Instance(board, tiles, GlueRules.of([("A", "B")], False), ((1, 1), (2, 1)))
+    assert len(tiles) > kernels.MASK_POLYS
+    a = compile_instance(inst)
+    search = Search(a, "bfs", prune=False)
+    search.reset(a.initial_state())
+    out = search.run(Limits(max_nodes=3_000))
+    nodes = out.nodes
+    assert nodes >= 3_000
+    for node in range(0, nodes, 37):
+        sim = Simulator(inst)
+        for m in search.path(node):
+            assert sim.step(m)
+        xy = sim.xy()
+        want = sorted((int(a.kind[i]), a.cell(*xy[a.order[i]])) for i in range(a.n))
+        state = search.state(node)
+        assert sorted((int(a.kind[i]), int(state[i])) for i in range(a.n)) == want

@@ -186,6 +186,26 @@ def small_instances(draw, seed: bool, reflexive: bool) -> Instance:
     return Instance(Board(w, h, blocked), tuple(tiles), GlueRules.of(pairs, reflexive), (tiles[0].cell,))
 
 
+@st.composite
+def crowded_instances(draw) -> Instance:
+    """A board of up to 12x12 packed with 64-110 tiles, so long chains push and block and polyominoes
+    outnumber what one mask of the search holds (kernels.MASK_POLYS)."""
+    w = draw(st.integers(10, 12))
+    h = draw(st.integers(9, 12))
+    cells = [(x, y) for y in range(h) for x in range(w)]
+    walls = draw(st.sets(st.sampled_from(cells), max_size=8))
+    free = [c for c in cells if c not in walls]
+    order = draw(st.permutations(free))
+    n = draw(st.integers(64, min(110, len(free) - 2)))
+    seed = draw(st.booleans())
+    tiles = []
+    for i, (x, y) in enumerate(order[:n]):
+        glues = tuple(draw(st.sampled_from([None, None, None, "A", "B"])) for _ in range(4))
+        tiles.append(Tile(x, y, glues, fixed=seed and i == 0))
+    blocked = [[(x, y) in walls for x in range(w)] for y in range(h)]
+    return Instance(Board(w, h, blocked), tuple(tiles), GlueRules.of([("A", "B")], False), (tiles[0].cell,))
+
+
 MOVES = st.text(alphabet="NESW", min_size=1, max_size=16)
 VARIANTS = pytest.mark.parametrize(
     "seed,reflexive", [(False, False), (False, True), (True, False), (True, True)],
@@ -229,6 +249,19 @@ def test_steps_match_naive_simulator_and_keep_invariants(data, seed: bool, refle
             assert any(set(group) <= set(p) for p in polys)
         if not moved:
             assert xy == before_xy and polys == before_polys
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(data=st.data())
+def test_crowded_boards_step_as_the_naive_simulator_says(data) -> None:
+    inst = data.draw(crowded_instances())
+    fast = Simulator(inst)
+    slow = NaiveSim.from_instance(inst)
+    for move in data.draw(MOVES):
+        assert fast.step(move) == slow.step(move)
+        assert list(fast.xy()) == slow.pos
+        assert [list(p) for p in fast.polyominoes()] == slow.polyominoes()
+        check_invariants(inst, fast.xy())
 
 
 @VARIANTS

@@ -125,7 +125,7 @@ class Simulator:
         d = DIRECTIONS.index(move)
         moved = K.full_step(
             self.pos, d, a.kind, a.fixed, a.has_seed, a.stick, a.blocked, a.offs,
-            s.occ, s.labels, s.blocked_poly, s.stack, self._next,
+            s.occ, s.labels, s.blocked_poly, s.stack, s.poly_start, s.poly_tiles, self._next,
         )
         if moved:
             self.pos, self._next = self._next, self.pos

@@ -69,6 +69,9 @@ class Scratch:
         self.labels = np.zeros(n, dtype=np.int64)
         self.blocked_poly = np.zeros(n, dtype=np.uint8)
         self.stack = np.zeros(n, dtype=np.int64)
+        #: Each polyomino's tiles side by side (kernels.step_positions).
+        self.poly_start = np.zeros(n + 1, dtype=np.int64)
+        self.poly_tiles = np.zeros(n, dtype=np.int64)
         self.sizes = np.zeros(n, dtype=np.int64)
 
 

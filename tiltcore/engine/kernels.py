@@ -83,16 +83,31 @@ def bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack):
 
 
 @njit(cache=True)
-def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out):
+def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, start, members, out):
     """Move every polyomino one cell in direction ``d`` unless it is blocked.
 
     A polyomino is blocked by a blocked cell in front of one of its tiles, by
     a blocked polyomino in front of it (chains propagate), or by being fixed.
     ``occ`` must hold the occupancy of ``pos``. Writes the new positions to
-    ``out`` and returns True if anything moved.
+    ``out`` and returns True if anything moved. ``start`` (``count + 1``
+    entries) and ``members`` (one per tile) take each polyomino's tiles side
+    by side, so that a chain visits every tile once, not every tile for
+    each blocked polyomino (a step of 70 tiles against a wall did 70 times
+    the work).
     """
     n = pos.shape[0]
     off = offs[d]
+    for p in range(count + 1):
+        start[p] = 0
+    for i in range(n):
+        start[labels[i] + 1] += 1
+    for p in range(count):
+        start[p + 1] += start[p]
+        stack[p] = start[p]  # where the next tile of p goes
+    for i in range(n):
+        p = labels[i]
+        members[stack[p]] = i
+        stack[p] += 1
     for p in range(count):
         blocked_poly[p] = 0
     top = 0
@@ -107,10 +122,8 @@ def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_pol
     while top > 0:
         top -= 1
         p = stack[top]
-        for i in range(n):
-            if labels[i] != p:
-                continue
-            j = occ[pos[i] - off] - 1
+        for k in range(start[p], start[p + 1]):
+            j = occ[pos[members[k]] - off] - 1
             if j >= 0:
                 q = labels[j]
                 if not blocked_poly[q]:
@@ -176,11 +189,12 @@ def assembled(labels, count, pos, target_mask, target_size, sizes):
 
 
 @njit(cache=True)
-def full_step(pos, d, kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack, out):
+def full_step(pos, d, kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack, start, members,
+              out):
     """One step from scratch: bond, move; returns whether anything moved."""
     fill_occupancy(pos, occ)
     count = bond_labels(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack)
-    moved = step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, out)
+    moved = step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, start, members, out)
     clear_occupancy(pos, occ)
     return moved
 
@@ -196,7 +210,7 @@ def labels_of(pos, kind, fixed, has_seed, stick, offs, occ, labels, stack):
 
 @njit(cache=True)
 def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group_start, target_mask, target_size,
-                  occ, labels, blocked_poly, stack, sizes, out):
+                  occ, labels, blocked_poly, stack, start, members, sizes, out):
     """Play direction indices ``moves`` from ``pos``; canonical states into ``out[0..len]``.
 
     Returns the index of the first assembled state, or -1.
@@ -209,7 +223,8 @@ def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group
     first = -1
     for k in range(moves.shape[0] + 1):
         if k > 0:
-            if full_step(cur, moves[k - 1], kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack, nxt):
+            if full_step(cur, moves[k - 1], kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack,
+                         start, members, nxt):
                 for i in range(n):
                     cur[i] = nxt[i]
                 canonicalize(cur, group_start)

@@ -217,7 +217,9 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     move_out(pos, labels, stay, offs[d], raw, o)
                     kid_bond[idx] = (not reuse) or new_bond(pos, raw, o, d, labels, kind, stick, offs, occ, stay, seeds)
                 else:
-                    if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack, child):
+                    # pstart and pcells are free until the children are valued
+                    if not step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_poly, stack,
+                                          pstart, pcells, child):
                         continue
                     for t in range(nt):
                         raw[o + t] = child[t]

@@ -96,7 +96,8 @@ class Shortener:
         out = np.zeros((len(moves) + 1, a.n), a.dtype)
         first = replay_states(
             a.initial_state(), idx, a.kind, a.fixed, a.has_seed, a.stick, a.blocked, a.offs, a.group_start,
-            a.target_mask, len(a.target_cells), s.occ, s.labels, s.blocked_poly, s.stack, s.sizes, out,
+            a.target_mask, len(a.target_cells), s.occ, s.labels, s.blocked_poly, s.stack, s.poly_start, s.poly_tiles,
+            s.sizes, out,
         )
         return out, int(first)
 
