@@ -222,6 +222,19 @@ def alt_value(pos, labels, psize, s, anchor, sp, hmode, blocked, offs, queue, df
 
 
 @njit(cache=True, inline="always")
+def sizes_and_least(pos, labels, count, psize, least):
+    """Tiles per polyomino into ``psize`` and each one's least cell (its first in sorted order) into ``least``."""
+    for p in range(count):
+        psize[p] = 0
+        least[p] = np.int64(1) << 62
+    for i in range(pos.shape[0]):
+        p = labels[i]
+        psize[p] += 1
+        if pos[i] < least[p]:
+            least[p] = pos[i]
+
+
+@njit(cache=True, inline="always")
 def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
                next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
                alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds):
@@ -242,11 +255,13 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     kinds, its reach map and the needed kind's tiles), whichever a tile
     reaches first; h is the smallest over all of them.
     """
-    group_cells(pos, labels, count, psize, pstart, pcells)
     if not seeded and sp.spare:
+        group_cells(pos, labels, count, psize, pstart, pcells)
         return spare_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue,
                            next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dmaps, dkeys,
                            alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds)
+    # most children need the sizes and S's first cell alone; its sorted cells only where its shape is compared
+    sizes_and_least(pos, labels, count, psize, pstart)
     m = sp.m
     hmode = sp.hmode
     s = -1
@@ -265,21 +280,23 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     best = INF
     if s >= 0:
         size = psize[s]
-        lo = pstart[s]
-        anchor = pcells[lo]
+        anchor = pstart[s]
         grown = m + 2 if sp.pair else m + 1
-        if size == grown and hmode != SLIDE and sp.n_alt > 0:
-            if matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, sp.n_alt, seeded) < 0:
-                return PRUNED, 0, False
-            return 0, 0, True
-        if size == grown and hmode != SLIDE:
+        if (size == grown and hmode != SLIDE) or (sp.pair and size == m + 1):
+            group_cells(pos, labels, count, psize, pstart, pcells)  # S's shape is compared
+            lo = pstart[s]
+            if size != grown:
+                return pair_half_value(pos, labels, kind, pcells, lo, size, s, sp, dfp, dfp2)
+            if sp.n_alt > 0:
+                if matching_alternative(pos, kind, pcells, lo, size, alt_rel, alt_kinds, alt_reach, sp.n_alt,
+                                        seeded) < 0:
+                    return PRUNED, 0, False
+                return 0, 0, True
             if not is_prefix_shape(pos, kind, pcells, lo, size, next_rel, next_kinds):
                 return PRUNED, 0, False
             if not seeded and next_reach[anchor] < 0:
                 return PRUNED, 0, False
             return 0, 0, True
-        if sp.pair and size == m + 1:
-            return pair_half_value(pos, labels, kind, pcells, lo, size, s, sp, dfp, dfp2)
         if size != m:
             return PRUNED, 0, False
         if sp.pair:
