@@ -91,9 +91,8 @@ def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_pol
     ``occ`` must hold the occupancy of ``pos``. Writes the new positions to
     ``out`` and returns True if anything moved. ``start`` (``count + 1``
     entries) and ``members`` (one per tile) take each polyomino's tiles side
-    by side, so that a chain visits every tile once, not every tile for
-    each blocked polyomino (a step of 70 tiles against a wall did 70 times
-    the work).
+    by side, so that a chain visits every tile once rather than every tile
+    once per blocked polyomino (tens of tiles pressed against a wall).
     """
     n = pos.shape[0]
     off = offs[d]
@@ -223,8 +222,8 @@ def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group
     first = -1
     for k in range(moves.shape[0] + 1):
         if k > 0:
-            if full_step(cur, moves[k - 1], kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly, stack,
-                         start, members, nxt):
+            if full_step(cur, moves[k - 1], kind, fixed, has_seed, stick, blocked, offs, occ, labels, blocked_poly,
+                         stack, start, members, nxt):
                 for i in range(n):
                     cur[i] = nxt[i]
                 canonicalize(cur, group_start)
