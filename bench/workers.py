@@ -14,6 +14,13 @@ With ``--nodes N`` every solve gets a node budget of N and the timeout is
 only its cap: the same work on a machine too slow for the time limit (a
 limit of T seconds shares out T x 400,000 nodes). ``--only`` picks
 instances by name, ``--out`` writes the rows and summary elsewhere.
+
+The configurations of one instance run next to each other, so a machine
+whose speed drifts over the minutes of a sweep (a shared host) slows both
+alike. ``--repeat K`` runs each instance's configurations K times, in
+turn forwards and backwards; a configuration's wall time is then the
+median of its runs, and the ratio of two the median of their ratios run by
+run.
 """
 
 from __future__ import annotations
@@ -56,14 +63,44 @@ def solve(path: Path, timeout: float, workers: int, nodes: int | None = None) ->
     }
 
 
+def solve_beside(path: Path, timeout: float, workers: int, load: int, nodes: int | None) -> dict:
+    """:func:`solve` with ``load`` busy processes running beside it."""
+    hogs = busy(load)
+    try:
+        return solve(path, timeout, workers, nodes)
+    finally:
+        for h in hogs:
+            h.kill()
+
+
 def busy(count: int) -> list[subprocess.Popen]:
     """``count`` processes that keep a core each busy."""
     return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
 
 
+def median_row(runs: list[dict]) -> dict:
+    """One configuration's runs of one instance as one row: the last run's, with the median wall time,
+    capped if any run was, and no plan digest unless every run gave the same plan."""
+    row = dict(runs[-1])
+    row["wall_s"] = statistics.median(r["wall_s"] for r in runs)
+    row["capped"] = any(r["capped"] for r in runs)
+    if len({r["moves_sha"] for r in runs}) > 1:
+        row["moves_sha"] = None
+    row["runs"] = [r["wall_s"] for r in runs]
+    return row
+
+
+def paired_ratio(runs: list[dict], base: list[dict]) -> float:
+    """The median over the repeats of ``runs``' wall time against ``base``'s run of the same repeat."""
+    return statistics.median(r["wall_s"] / b["wall_s"] for r, b in zip(runs, base))
+
+
 def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
     configs = sorted({(r["workers"], r["busy"]) for r in rows})
-    by = {(r["instance"], r["workers"], r["busy"]): r for r in rows}
+    runs: dict[tuple, list[dict]] = {}
+    for r in rows:
+        runs.setdefault((r["instance"], r["workers"], r["busy"]), []).append(r)
+    by = {k: median_row(v) for k, v in runs.items()}
     names = sorted({r["instance"] for r in rows})
     at = f"{nodes:,} nodes (at most {timeout:g} s)" if nodes else f"{timeout:g} s"
     lines = [f"# auto with workers, {len(names)} instances at {at}", "",
@@ -71,7 +108,7 @@ def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
     for w, b in configs:
         got = [by[(n, w, b)] for n in names if (n, w, b) in by]
         ok = [r for r in got if r["status"] == "solved" and r["replayed"]]
-        med = statistics.median(r["wall_s"] for r in ok) if ok else None
+        med = round(statistics.median(r["wall_s"] for r in ok), 2) if ok else None
         lines.append(f"| {w} | {b} | {len(ok)}/{len(got)} | {sum(bool(r['capped']) for r in got)} | {med} |")
     base = configs[0]
     lines += ["", f"Against {base[0]} worker(s) with {base[1]} busy processes:", ""]
@@ -82,10 +119,13 @@ def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
         same_uncapped = [n for n in uncapped if n in same]
         slow = [n for n in both if by[(n, *base)]["status"] == "solved" and by[(n, *base)]["wall_s"] > 3
                 and by[(n, w, b)]["status"] == "solved"]
-        ratio = statistics.median(by[(n, w, b)]["wall_s"] / by[(n, *base)]["wall_s"] for n in slow) if slow else None
+        ratios = {n: paired_ratio(runs[(n, w, b)], runs[(n, *base)]) for n in slow}
+        ratio = statistics.median(ratios.values()) if slow else None
         lines.append(f"- {w} worker(s), {b} busy: the same plan on {len(same)} of {len(both)} instances "
                      f"({len(same_uncapped)} of the {len(uncapped)} neither run was capped on); median wall time "
                      f"{'-' if ratio is None else f'{ratio:.2f}'}x over the {len(slow)} that one worker takes over 3 s")
+        lines += [f"  - {n}: {ratios[n]:.2f}x (runs {by[(n, *base)]['runs']} s and {by[(n, w, b)]['runs']} s)"
+                  for n in slow]
     return "\n".join(lines) + "\n"
 
 
@@ -99,6 +139,7 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, help="node budget of each solve; the timeout is then only its cap")
     ap.add_argument("--only", nargs="+", help="instances by name (without .json)")
     ap.add_argument("--out", type=Path, help="rows to this .jsonl (summary beside it) instead of bench/results")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each configuration, in turn forwards and backwards")
     args = ap.parse_args()
     files = sorted(p for p in (ROOT / "bench" / "instances" / args.set).glob("*.json") if p.name != "manifest.json")
     files = [p for p in files if not args.only or p.stem in args.only]
@@ -107,20 +148,16 @@ def main() -> None:
     rows = []
     configs = [(w, 0) for w in args.workers] + ([(1, args.busy)] if args.busy else [])
     with out.open("w") as f:
-        for workers, load in configs:
-            hogs = busy(load)
-            try:
-                for path in files:
-                    row = {**solve(path, args.timeout, workers, args.nodes), "busy": load, "timeout": args.timeout,
-                           "max_nodes": args.nodes}
+        for path in files:
+            for rep in range(args.repeat):
+                for workers, load in configs if rep % 2 == 0 else configs[::-1]:
+                    row = {**solve_beside(path, args.timeout, workers, load, args.nodes), "busy": load,
+                           "timeout": args.timeout, "max_nodes": args.nodes, "repeat": rep}
                     rows.append(row)
                     f.write(json.dumps(row) + "\n")
                     f.flush()
                     print(f"{path.stem:34} w{workers} b{load} {row['status']:9} {row['length'] or 0:6} "
                           f"{row['nodes'] or 0:>10} nodes {row['wall_s']:6.1f} s capped={row['capped']}", flush=True)
-            finally:
-                for h in hogs:
-                    h.kill()
     text = summary(rows, args.timeout, args.nodes)
     out.with_suffix(".md").write_text(text)
     print(text)
