@@ -293,6 +293,7 @@ class Planner(BaseModel):
     needs_seed: bool
     complete: bool
     optimal: bool
+    parallel: bool = Field(description="takes option workers: more processes give the same plan sooner")
     default: bool
 
 

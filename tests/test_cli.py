@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -144,6 +145,18 @@ def test_solve_json_has_the_lower_bound(capsys, example_path: Path) -> None:
     assert code == 0, err
     r = json.loads(out)
     assert r["status"] == "solved" and r["lower_bound"] == r["length"]
+
+
+def test_solve_gives_the_incremental_planners_every_core_and_the_same_plan(capsys, instances_dir: Path) -> None:
+    path = instances_dir / "p2" / "cave_13_40_0_3_fixed_1.json"
+    runs = []
+    for more in ([], ["--workers", "1"]):
+        code, out, err = run(capsys, "solve", path, "--planner", "dfp", "--nodes", "3000000", "--json", *more)
+        assert code == 0, err
+        runs.append(json.loads(out))
+    every, one = runs
+    assert every["moves"] == one["moves"] and every["nodes"] == one["nodes"]
+    assert ("steps_ahead" in every) == (len(os.sched_getaffinity(0)) > 1) and "steps_ahead" not in one
 
 
 def test_solve_improve_keeps_a_verified_plan_no_longer_than_before(capsys, example_path: Path) -> None:

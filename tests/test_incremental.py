@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import os
+
+import numpy as np
 import pytest
 from test_planners import TINY, brute_force, line_instance
 
 from tiltcore import formats, planners
 from tiltcore.planners import incremental
+from tiltcore.planners.ahead import Window
+from tiltcore.planners.base import Limits
+from tiltcore.planners.steps_ahead import StepsAhead
 from tiltcore.model import Board, GlueRules, Instance, Tile
 from tiltcore.sim import verify
 
@@ -189,3 +195,49 @@ def test_shorten_option_reports_both_lengths() -> None:
     r = planners.solve(inst, "mmpt", timeout=10, options={"shorten": True})
     assert r.status == "solved" and r.verified
     assert r.extra["length_after"] == r.length <= r.extra["length_before"]
+
+
+TEST_PID = os.getpid()
+
+
+def _toy_step(start, goal, limits):
+    """A step search for the helpers' tests: ``die`` ends a helper, anything else is solved at once."""
+    if goal == "die" and os.getpid() != TEST_PID:
+        os._exit(3)
+    return Window("solved", goal, 5, 0.1, int(limits.max_nodes))
+
+
+def test_helpers_hand_back_the_steps_asked_and_a_dead_one_takes_no_more() -> None:
+    ahead = StepsAhead(_toy_step, 1, Limits(timeout=30))
+    try:
+        start = np.zeros(1, np.int64)
+        # one helper takes "a"; "b" waits for it, or the build searches it while it waits for "a"
+        ahead.ask([("a", start, "NE", 100), ("b", start, "S", 100)])
+        got = ahead.take("a", Limits())
+        assert got.moves == "NE" and got.budget == 100 and got.holds(100) and not got.holds(5)
+        assert ahead.take("b", Limits()).moves == "S" and ahead.asked + ahead.searched == 2
+        ahead.ask([("c", start, "die", 100)])
+        assert ahead.take("c", Limits()) is None and ahead.dead == {0}
+        ahead.ask([("d", start, "W", 100)])  # no helper left: the build searches it at its turn
+        assert ahead.take("d", Limits()) is None and ahead.taken == 2
+    finally:
+        procs = list(ahead.procs)
+        ahead.close()
+    assert not any(p.is_alive() for p in procs)
+
+
+@pytest.mark.parametrize(("name", "file", "nodes"), [
+    ("dfp", "p2/cave_13_40_0_3_fixed_1", 3_000_000),
+    ("mmp", "p3/cave_20_160_10_3_notfixed_1", 3_000_000),
+    ("mmpt", "p3/maze_20_120_5_3_notfixed_1", 800_000),  # ends on its node budget
+])
+def test_helpers_change_when_a_build_ends_never_how(instances_dir, name: str, file: str, nodes: int) -> None:
+    # helpers search the cells a build may try next; it takes their outcome
+    # only where its own search would have ended the same way
+    inst = formats.load(instances_dir / f"{file}.json")
+    one, two = (planners.solve(inst, name, timeout=None, max_nodes=nodes, options={"shorten": False, "workers": w})
+                for w in (1, 2))
+    assert (one.status, one.moves, one.nodes, one.extra["steps"]) == (two.status, two.moves, two.nodes,
+                                                                      two.extra["steps"])
+    assert "steps_ahead" not in one.extra and two.extra["steps_ahead"] > 0
+    assert two.status != "solved" or two.verified

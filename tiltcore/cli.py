@@ -292,8 +292,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
         options["workers"] = args.workers
     if args.dask and args.planner != "auto":
         raise CliError("--dask: only the planner auto runs members on a cluster")
-    if args.planner == "auto":
+    if args.planner in planners.names() and planners.get(args.planner).parallel:
         options.setdefault("workers", len(os.sched_getaffinity(0)))
+    if args.planner == "auto":
         if args.dask:
             from . import runs  # noqa: F401 -- the run layer gives the planners their way to the cluster
 
@@ -450,7 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--options", help="planner options as a JSON object")
     s.add_argument("--shorten", action=argparse.BooleanOptionalAction, default=None, help="shorten the plan afterwards")
     s.add_argument("--workers", type=int, metavar="N",
-                   help="auto: run the portfolio's members on N processes (default: every core); same plan, sooner")
+                   help="auto, mmp, mmpt, dfp: work on N processes (default: every core); same plan, sooner")
     s.add_argument("--dask", metavar="ADDRESS",
                    help="auto: run the portfolio's members on the Dask scheduler at ADDRESS ('local': a LocalCluster "
                         "of --workers workers); same plan")

@@ -119,7 +119,7 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: 
         planners.check_applicable(spec, inst)
     except PlannerError as e:
         raise ApiError(422, "planner", str(e)) from None
-    options = job_options(body.options, planner, s.member_workers)
+    options = job_options(body.options, spec, s.member_workers)
     try:
         job = ctx.store.add_job(
             body.board_id, planner, float(timeout), options,
@@ -135,8 +135,9 @@ async def submit(body: schemas.JobCreate, response: Response, ctx: Ctx, caller: 
     return _present(ctx, job)
 
 
-def job_options(options: dict, planner: str, most: int) -> dict:
-    """A job's planner options, checked: ``workers`` from 1 to ``most`` (``auto`` gets ``most`` by default).
+def job_options(options: dict, spec: planners.PlannerSpec, most: int) -> dict:
+    """A job's planner options, checked: ``workers`` from 1 to ``most`` (a planner that takes them
+    gets ``most`` by default).
 
     A job's members run where the service puts them: ``dask`` (an address
     to connect to) and ``dask_security`` are not for jobs.
@@ -144,7 +145,7 @@ def job_options(options: dict, planner: str, most: int) -> dict:
     for key in ("dask", "dask_security"):
         if key in options:
             raise ApiError(422, f"options.{key}", f"jobs run where the service puts them; leave {key} out")
-    workers = options.get("workers", most if planner == "auto" else None)
+    workers = options.get("workers", most if spec.parallel else None)
     if workers is None:
         return options
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= most:

@@ -59,6 +59,11 @@ def test_default_planner_is_used_when_none_is_named(client):
     assert wait_job(client, job["id"])["status"] == "solved"
 
 
+def test_planners_say_which_take_workers(client):
+    parallel = {p["name"]: p["parallel"] for p in client.get("/api/planners").json()["planners"]}
+    assert {name for name, yes in parallel.items() if yes} == {"auto", "mmp", "mmpt", "dfp"}
+
+
 def test_solve_from_a_given_configuration(client):
     """``tiles`` in the job: the viewer's "solve from here"."""
     bid = create_board(client, tiny_doc())

@@ -18,7 +18,10 @@ import multiprocessing
 import os
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
 from typing import Callable
+
+import numpy as np
 
 from .base import Limits, share_address_space
 
@@ -31,13 +34,16 @@ WindowFn = Callable[[int, int, Limits], tuple[str, str, int, float]]
 
 @dataclass(frozen=True)
 class Window:
-    """What a helper's search of one window gave, on a budget of ``budget`` nodes."""
+    """What a helper's search of one window (or one step, steps_ahead.py) gave, on a budget of
+    ``budget`` nodes: a step's searches and its final configuration too."""
 
     status: str
     moves: str
     nodes: int
     mb: float
     budget: int
+    final: np.ndarray | None = None
+    searches: int = 1
 
     def holds(self, budget: int) -> bool:
         """True if a search of this window on ``budget`` nodes ends the same way.
@@ -55,19 +61,12 @@ class Ahead:
 
     def __init__(self, search: WindowFn, spans: list[tuple[int, int]], helpers: int, budget: int, limits: Limits):
         self.found: dict[int, Window] = {}
-        self.conns: list[Connection] = []
-        self.procs = []
-        ctx = multiprocessing.get_context("fork")
         order = list(reversed(spans))
         timeout = limits.remaining() if limits.timed() else None
-        for h in range(helpers):
-            here, there = ctx.Pipe()
-            args = (there, search, order[h::helpers], budget, timeout, limits.max_mb / (helpers + 1), helpers + 1)
-            proc = ctx.Process(target=_helper_main, args=args, daemon=True)
-            proc.start()
-            there.close()
-            self.conns.append(here)
-            self.procs.append(proc)
+        started = [start_helper(_helper_main, search, order[h::helpers], budget, timeout,
+                                limits.max_mb / (helpers + 1), helpers + 1) for h in range(helpers)]
+        self.conns: list[Connection] = [conn for conn, _ in started]
+        self.procs = [proc for _, proc in started]
 
     def take(self, i: int) -> Window | None:
         """The helpers' outcome of the window starting at ``i``, if one has come."""
@@ -82,12 +81,27 @@ class Ahead:
 
     def close(self) -> None:
         """Stop the helpers."""
-        for proc in self.procs:
-            proc.kill()
-        for proc, conn in zip(self.procs, self.conns):
-            proc.join()
-            conn.close()
+        stop_helpers(self.procs, self.conns)
         self.procs, self.conns = [], []
+
+
+def start_helper(target: Callable[..., None], *args: object) -> tuple[Connection, BaseProcess]:
+    """A daemon process forked from this one running ``target(its end of a pipe, *args)``; this end."""
+    ctx = multiprocessing.get_context("fork")
+    here, there = ctx.Pipe()
+    proc = ctx.Process(target=target, args=(there, *args), daemon=True)
+    proc.start()
+    there.close()
+    return here, proc
+
+
+def stop_helpers(procs: list[BaseProcess], conns: list[Connection]) -> None:
+    """Kill the helper processes and close their pipes."""
+    for proc in procs:
+        proc.kill()
+    for proc, conn in zip(procs, conns):
+        proc.join()
+        conn.close()
 
 
 def helpers_for(workers: int, windows: int) -> int:

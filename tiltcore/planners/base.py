@@ -230,6 +230,8 @@ class PlannerSpec:
     needs_seed: bool = False
     complete: bool = False
     optimal: bool = False
+    #: Takes option ``workers``: more processes give the same plan sooner.
+    parallel: bool = False
 
     def describe(self) -> dict:
         return {
@@ -238,17 +240,19 @@ class PlannerSpec:
             "needs_seed": self.needs_seed,
             "complete": self.complete,
             "optimal": self.optimal,
+            "parallel": self.parallel,
         }
 
 
 REGISTRY: dict[str, PlannerSpec] = {}
 
 
-def register(name: str, summary: str, needs_seed: bool = False, complete: bool = False, optimal: bool = False):
+def register(name: str, summary: str, needs_seed: bool = False, complete: bool = False, optimal: bool = False,
+             parallel: bool = False):
     """Decorator that adds a planner function to the registry under ``name``."""
 
     def deco(fn: PlannerFn) -> PlannerFn:
-        REGISTRY[name] = PlannerSpec(name, fn, summary, needs_seed, complete, optimal)
+        REGISTRY[name] = PlannerSpec(name, fn, summary, needs_seed, complete, optimal, parallel)
         return fn
 
     return deco

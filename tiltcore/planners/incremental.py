@@ -16,6 +16,10 @@ needed kind; its heuristic is the smallest over the candidates. Without a
 seed and with tiles to spare, option ``spares`` lets tiles bond aside
 while enough single tiles of every kind are left (engine/goals.py,
 ``spare_value``), instead of pruning every second polyomino.
+
+With option ``workers``, helper processes search the steps a build may
+try next while it searches the one it is at (steps_ahead.py): the same
+plan and nodes, sooner.
 """
 
 from __future__ import annotations
@@ -33,8 +37,10 @@ from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
+from .ahead import Window
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .shorten import maybe_shorten
+from .steps_ahead import StepsAhead
 from .step_goals import THRESHOLD, StepGoals  # noqa: F401 -- THRESHOLD: importable from here too
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
@@ -113,6 +119,7 @@ class Builder(StepGoals):
         super().__init__(instance, heuristic, max_mb, scale)
         a = self.a
         self.mode = mode
+        self.max_mb = max_mb
         self.step_nodes = step_nodes
         self.P = make_problem(a, alt_stop=False, prune=True)
         self.W = make_work(a)
@@ -128,6 +135,10 @@ class Builder(StepGoals):
         #: Without a seed, let one step grow S at any of several cells
         #: (option step_multi; off, each step adds one given cell, as in the paper).
         self.multi = False
+        #: Processes besides this one that search the steps a build may try next (option workers).
+        self.helpers = 0
+        self.ahead: StepsAhead | None = None
+        self.no_rows = (np.zeros((1, 1), np.int16), np.full(1, -1, np.int64))
 
     # -- one step ---------------------------------------------------------------------------------
     def root_h(self, state: np.ndarray, goal: Gl.Goal) -> int:
@@ -144,23 +155,21 @@ class Builder(StepGoals):
         if hit is not None and (hit[0] != "budget" or hit[3] >= self.step_nodes):
             return hit[0], hit[1], hit[2]
         sub = limits.sub(self.step_nodes)
-        # a search told apart by fewer tiles is no longer complete: having
-        # seen all its states proves nothing, so the step is searched again
-        # in full
-        problems = [projected(self.P, step_kinds(goal)), self.P] if self.project else [self.P]
-        for problem in problems:
-            search = Search(self.a, self.mode, goal=goal, problem=problem, work=self.W, caches=self.C, start=state)
-            out = search.run(sub, phase)
-            self.stats.steps += 1
-            self.stats.nodes += out.nodes
-            self.stats.peak_mb = max(self.stats.peak_mb, out.peak_mb)
-            if out.status != "infeasible" or problem is self.P:
-                break
-        parent = limits.check(0, out.peak_mb)
+        got = self.ahead.take((memo_key, self.step_nodes), limits) if self.ahead is not None else None
+        if got is not None and got.holds(int(sub.max_nodes)):
+            sub.charge(got.nodes)
+            sub.note_mb(got.mb)
+            out = got
+        else:
+            out = self.search_step(state, goal, sub, phase)
+        self.stats.steps += out.searches
+        self.stats.nodes += out.nodes
+        self.stats.peak_mb = max(self.stats.peak_mb, out.mb)
+        parent = limits.check(0, out.mb)
         if parent is not None:
             raise Stop(parent)
         if out.status == "solved":
-            result = ("solved", out.moves, search.final_state())
+            result = ("solved", out.moves, out.final)
         elif out.status in ("infeasible", "budget"):
             if out.status == "budget":
                 self.stats.capped += 1
@@ -171,6 +180,47 @@ class Builder(StepGoals):
             raise Stop(out.status if out.status != "budget" else "budget")
         self.memo[memo_key] = result + (self.step_nodes,)
         return result
+
+    def search_step(self, state: np.ndarray, goal: Gl.Goal, limits: Limits, phase: str = "") -> Window:
+        """One step's search from ``state`` within ``limits``, as an outcome a helper could send."""
+        # a search told apart by fewer tiles is no longer complete: having
+        # seen all its states proves nothing, so the step is searched again
+        # in full
+        problems = [projected(self.P, step_kinds(goal)), self.P] if self.project else [self.P]
+        nodes, mb = 0, 0.0
+        for k, problem in enumerate(problems):
+            search = Search(self.a, self.mode, goal=goal, problem=problem, work=self.W, caches=self.C, start=state)
+            out = search.run(limits, phase)
+            nodes += out.nodes
+            mb = max(mb, out.peak_mb)
+            if out.status != "infeasible" or problem is self.P:
+                break
+        final = search.final_state() if out.status == "solved" else None
+        return Window(out.status, out.moves, nodes, mb, int(limits.max_nodes), final, k + 1)
+
+    def ask_ahead(self, state: np.ndarray, steps: list[tuple[tuple, Gl.Goal]]) -> None:
+        """Hand the steps (key, goal) from ``state`` that the build may try next to the helpers.
+
+        Only while every step search so far kept within its share of the
+        memory cap: the searches under way at once stay within the cap.
+        """
+        if self.ahead is None:
+            return
+        if (self.helpers + 1) * self.stats.peak_mb > self.max_mb:
+            self.ahead.ask([])
+            return
+        ship = {"dmaps": self.no_rows[0], "dkeys": self.no_rows[1]}  # the helpers keep distance rows of their own
+        wanted = []
+        for key, goal in steps:
+            memo_key = (state.tobytes(),) + key
+            hit = self.memo.get(memo_key)
+            if hit is None or (hit[0] == "budget" and hit[3] < self.step_nodes):
+                wanted.append(((memo_key, self.step_nodes), state, goal._replace(**ship), self.step_nodes))
+        self.ahead.ask(wanted)
+
+    def _helper_search(self, state: np.ndarray, goal: Gl.Goal, limits: Limits) -> Window:
+        """A helper's step search: the goal with the helper's own distance rows."""
+        return self.search_step(state, goal._replace(dmaps=self.dmaps, dkeys=self.dkeys), limits)
 
     # -- building orders --------------------------------------------------------------------------
     def orders(self, assignment: dict[Cell, int], limits: Limits, pairs: bool = False) -> BuildingOrders:
@@ -237,8 +287,11 @@ class Builder(StepGoals):
                 reorder(mask)
                 dead.add(dead_key)
                 return None
-            for _, _, group, new, goal in options:
-                key = (frozenset((c, kinds[c]) for c in placed), new, tuple(kinds[c] for c in new))
+            on = frozenset((c, kinds[c]) for c in placed)
+            keys = [(on, o[3], tuple(kinds[c] for c in o[3])) for o in options]
+            for k, (_, _, group, new, goal) in enumerate(options):
+                key = keys[k]
+                self.ask_ahead(state, [(keys[j], options[j][4]) for j in range(k + 1, len(options))])
                 phase = f"tile {len(placed) + len(new)}/{n}"
                 status, more, after = self.step(state, goal, key, limits, phase)
                 if status != "solved":
@@ -411,6 +464,8 @@ class Builder(StepGoals):
             counts[int(k)] += 1
         fixed = {inst.seed.cell: int(a.kind[0])} if self.seed else None
         kinds = [g for g in a.kind_glues]
+        if self.helpers:
+            self.ahead = StepsAhead(self._helper_search, self.helpers, limits)
         try:
             while True:
                 self.round_end = self.stats.nodes + ROUND_BUILDS * self.step_nodes * len(inst.target)
@@ -434,6 +489,10 @@ class Builder(StepGoals):
             return self._result(e.status)
         except TimeoutError:
             return self._result(limits.check(0, self.stats.peak_mb) or "timeout")
+        finally:
+            if self.ahead is not None:
+                self.ahead.close()
+                self.ahead = None
 
     def _tilings(self, inst: Instance, kinds: list, counts: list[int], fixed: dict | None, limits: Limits) -> str | bool:
         """Build along the tilings' orders: the moves, or whether any tiling existed.
@@ -480,6 +539,8 @@ class Builder(StepGoals):
     def _result(self, status: str, moves: str = "", reason: str | None = None) -> Result:
         s = self.stats
         extra = {"steps": s.steps, "tilings": s.tilings, "step_nodes": self.step_nodes}
+        if self.ahead is not None:
+            extra["steps_ahead"] = self.ahead.taken  # steps searched ahead, by a helper or while waiting for one
         return Result(status, moves=moves, nodes=s.nodes, peak_mb=s.peak_mb, reason=reason, extra=extra)
 
 
@@ -504,6 +565,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
     )
     builder.multi = bool(options.get("step_multi", False))
     builder.project = bool(options.get("step_project", True))
+    builder.helpers = max(0, int(options.get("workers", 1)) - 1)
     spare_tiles = builder.a.n > len(builder.a.target_cells)
     builder.spares = bool(options.get("spares", False) and not builder.seed and spare_tiles)
     result = builder.solve(limits)
@@ -511,16 +573,17 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
     return result
 
 
-@register("mmp", "incremental construction, one best-first search per tile on h_MMP")
+@register("mmp", "incremental construction, one best-first search per tile on h_MMP", parallel=True)
 def mmp(instance: Instance, limits: Limits, options: dict) -> Result:
     return run_incremental(instance, limits, options, "mmp")
 
 
-@register("mmpt", "incremental construction on h_MMPT (h_MMP near the target area, threshold 4)")
+@register("mmpt", "incremental construction on h_MMPT (h_MMP near the target area, threshold 4)", parallel=True)
 def mmpt(instance: Instance, limits: Limits, options: dict) -> Result:
     return run_incremental(instance, limits, options, "mmpt")
 
 
-@register("dfp", "incremental construction on a fixed seed, distance to each tile's fixed place", needs_seed=True)
+@register("dfp", "incremental construction on a fixed seed, distance to each tile's fixed place", needs_seed=True,
+          parallel=True)
 def dfp(instance: Instance, limits: Limits, options: dict) -> Result:
     return run_incremental(instance, limits, options, "dfp")

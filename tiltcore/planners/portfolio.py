@@ -155,7 +155,8 @@ def polish(instance: Instance, out: Result, limits: Limits, options: dict, label
         out.extra["length_before"] = out.extra["length_after"] = len(out.moves)
 
 
-@register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True)
+@register("auto", "portfolio chosen from the instance (seed, extra tiles, size); shortens its plan", complete=True,
+          parallel=True)
 def auto(instance: Instance, limits: Limits, options: dict) -> Result:
     plan = schedule(instance)
     labels = [label for label, _ in plan]
