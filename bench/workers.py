@@ -14,6 +14,8 @@ With ``--nodes N`` every solve gets a node budget of N and the timeout is
 only its cap: the same work on a machine too slow for the time limit (a
 limit of T seconds shares out T x 400,000 nodes). ``--only`` picks
 instances by name, ``--out`` writes the rows and summary elsewhere.
+``--planner mmp|mmpt|dfp`` times an incremental planner instead, whose
+helpers search the steps a build may try next.
 
 The configurations of one instance run next to each other, so a machine
 whose speed drifts over the minutes of a sweep (a shared host) slows both
@@ -42,11 +44,11 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
 
 
-def solve(path: Path, timeout: float, workers: int, nodes: int | None = None) -> dict:
+def solve(path: Path, timeout: float, workers: int, nodes: int | None = None, planner: str = "auto") -> dict:
     tilt = Path(sys.executable).parent / "tilt"
     t0 = time.perf_counter()
     budget = ["--nodes", str(nodes)] if nodes else []
-    proc = subprocess.run([str(tilt), "solve", str(path), "--planner", "auto", "--timeout", str(timeout), "--json",
+    proc = subprocess.run([str(tilt), "solve", str(path), "--planner", planner, "--timeout", str(timeout), "--json",
                            "--quiet", "--workers", str(workers), *budget], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     try:
@@ -55,7 +57,8 @@ def solve(path: Path, timeout: float, workers: int, nodes: int | None = None) ->
         r = {"status": "error", "reason": (proc.stderr or proc.stdout).strip()[-300:]}
     moves = r.get("moves") or ""
     return {
-        "instance": path.stem, "workers": workers, "status": r.get("status"), "length": r.get("length"),
+        "instance": path.stem, "planner": planner, "workers": workers, "status": r.get("status"),
+        "length": r.get("length"),
         "moves_sha": hashlib.sha256(moves.encode()).hexdigest()[:16] if moves else None,
         "replayed": bool(moves) and verify(formats.load(path), moves), "nodes": r.get("nodes"),
         "capped": r.get("capped"), "seconds": r.get("seconds"), "wall_s": round(wall, 2),
@@ -63,11 +66,11 @@ def solve(path: Path, timeout: float, workers: int, nodes: int | None = None) ->
     }
 
 
-def solve_beside(path: Path, timeout: float, workers: int, load: int, nodes: int | None) -> dict:
+def solve_beside(path: Path, timeout: float, workers: int, load: int, nodes: int | None, planner: str) -> dict:
     """:func:`solve` with ``load`` busy processes running beside it."""
     hogs = busy(load)
     try:
-        return solve(path, timeout, workers, nodes)
+        return solve(path, timeout, workers, nodes, planner)
     finally:
         for h in hogs:
             h.kill()
@@ -95,7 +98,7 @@ def paired_ratio(runs: list[dict], base: list[dict]) -> float:
     return statistics.median(r["wall_s"] / b["wall_s"] for r, b in zip(runs, base))
 
 
-def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
+def summary(rows: list[dict], timeout: float, nodes: int | None = None, planner: str = "auto") -> str:
     configs = sorted({(r["workers"], r["busy"]) for r in rows})
     runs: dict[tuple, list[dict]] = {}
     for r in rows:
@@ -103,7 +106,7 @@ def summary(rows: list[dict], timeout: float, nodes: int | None = None) -> str:
     by = {k: median_row(v) for k, v in runs.items()}
     names = sorted({r["instance"] for r in rows})
     at = f"{nodes:,} nodes (at most {timeout:g} s)" if nodes else f"{timeout:g} s"
-    lines = [f"# auto with workers, {len(names)} instances at {at}", "",
+    lines = [f"# {planner} with workers, {len(names)} instances at {at}", "",
              "| workers | busy processes | answered | capped | median wall s (answered) |", "|---|---|---|---|---|"]
     for w, b in configs:
         got = [by[(n, w, b)] for n in names if (n, w, b) in by]
@@ -139,6 +142,7 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, help="node budget of each solve; the timeout is then only its cap")
     ap.add_argument("--only", nargs="+", help="instances by name (without .json)")
     ap.add_argument("--out", type=Path, help="rows to this .jsonl (summary beside it) instead of bench/results")
+    ap.add_argument("--planner", default="auto", help="the planner (auto; mmp, mmpt and dfp take workers too)")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each configuration, in turn forwards and backwards")
     args = ap.parse_args()
     files = sorted(p for p in (ROOT / "bench" / "instances" / args.set).glob("*.json") if p.name != "manifest.json")
@@ -151,14 +155,14 @@ def main() -> None:
         for path in files:
             for rep in range(args.repeat):
                 for workers, load in configs if rep % 2 == 0 else configs[::-1]:
-                    row = {**solve_beside(path, args.timeout, workers, load, args.nodes), "busy": load,
+                    row = {**solve_beside(path, args.timeout, workers, load, args.nodes, args.planner), "busy": load,
                            "timeout": args.timeout, "max_nodes": args.nodes, "repeat": rep}
                     rows.append(row)
                     f.write(json.dumps(row) + "\n")
                     f.flush()
                     print(f"{path.stem:34} w{workers} b{load} {row['status']:9} {row['length'] or 0:6} "
                           f"{row['nodes'] or 0:>10} nodes {row['wall_s']:6.1f} s capped={row['capped']}", flush=True)
-    text = summary(rows, args.timeout, args.nodes)
+    text = summary(rows, args.timeout, args.nodes, args.planner)
     out.with_suffix(".md").write_text(text)
     print(text)
 
