@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -12,17 +13,18 @@ import pytest
 
 from tiltcore import formats, planners, runs  # noqa: F401 -- runs: the members' way to a cluster
 from tiltcore.planners.base import NODES_PER_SECOND, Limits
-from tiltcore.planners.members import budgets
+from tiltcore.planners.members import LATER_NICE, Forked, budgets
 from tiltcore.planners.speculate import Speculation
 from tiltcore.result import Result
 
 TILT = str(Path(sys.executable).parent / "tilt")
 P1 = "p1/maze_4_20_1_3_notfixed_1.json"
-#: A p3 instance whose first member, mmpt, does not answer in its share; mmp with spare tiles,
-#: the second, does (with about 550,000 nodes), so members run side by side with two workers,
-#: and the second one's plan is refined while the first one still runs.
+#: A p3 instance whose first member, mmpt, does not answer in its share (2.2 M nodes at this
+#: budget); mmp with spare tiles, the second, does (with about 550,000 nodes), so members run side
+#: by side with two workers, and the second one's plan is refined while the first one still runs
+#: (the second runs below the first, so the first's share must leave it the time).
 LATER = "p3/cave_20_160_10_3_notfixed_1.json"
-LATER_NODES = 8_000_000
+LATER_NODES = 12_000_000
 
 
 def test_limits_charge_the_work_of_their_parts() -> None:
@@ -77,7 +79,9 @@ def test_workers_give_the_plan_of_one_worker(one_worker) -> None:
     two = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 2})
     assert one.status == two.status == "solved" and not one.capped and not two.capped
     assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt", "mmp:spares"]
-    assert one.extra["length_after"] < one.extra["length_before"] and two.extra.get("refined_ahead")
+    assert one.extra["length_after"] < one.extra["length_before"]
+    first, second = two.extra["tried"][:2]  # a plan found while the first member runs is refined at once
+    assert bool(two.extra.get("refined_ahead")) == (second["seconds"] < first["seconds"])
     assert (two.moves, two.nodes, two.lower_bound) == (one.moves, one.nodes, one.lower_bound)
     assert two.extra["tried"] == [{**r, "seconds": t["seconds"]} for r, t in zip(one.extra["tried"], two.extra["tried"])]
 
@@ -146,3 +150,29 @@ def test_a_speculation_hands_over_what_it_found_and_ends_when_dropped() -> None:
     spec = Speculation(forever, Result("solved", moves="N"), Limits().forked(0, None), (), 2)
     spec.drop()
     assert spec.proc.exitcode == 0  # it stopped when asked, not killed
+
+
+def test_a_member_runs_below_those_before_it_and_takes_the_workers(instances_dir) -> None:
+    # the first member's plan counts if it finds one: its processes get the cores first,
+    # and an incremental member searches its steps ahead on the solve's workers
+    inst = formats.load(instances_dir / "p2" / "cave_13_40_0_3_fixed_1.json")
+    runner = Forked(inst, {"shorten": False}, 2048.0, 2)
+    done = {}
+    try:
+        runner.start(0, "dfp", 3_000_000, None)
+        runner.start(1, "bfs", 50_000_000, None)
+        first, later = runner.procs[0][0].pid, runner.procs[1][0].pid
+        ours = os.getpriority(os.PRIO_PROCESS, 0)
+        seen = set()
+        for _ in range(500):  # the member raises its niceness once it runs
+            seen = {os.getpriority(os.PRIO_PROCESS, later)}
+            if seen == {min(19, ours + LATER_NICE)}:
+                break
+            time.sleep(0.01)
+        assert seen == {min(19, ours + LATER_NICE)} and os.getpriority(os.PRIO_PROCESS, first) == ours
+        while 0 not in done:
+            done.update(runner.wait(0.1))
+    finally:
+        for k in list(runner.running):
+            runner.stop(k)
+    assert done[0].result.status == "solved" and done[0].result.extra["steps_ahead"] > 0

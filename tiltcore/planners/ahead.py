@@ -95,6 +95,11 @@ def start_helper(target: Callable[..., None], *args: object) -> tuple[Connection
     return here, proc
 
 
+def may_fork() -> bool:
+    """False in a daemonic process (a Dask worker, say), which may not have children of its own."""
+    return not multiprocessing.current_process().daemon
+
+
 def stop_helpers(procs: list[BaseProcess], conns: list[Connection]) -> None:
     """Kill the helper processes and close their pipes."""
     for proc in procs:
@@ -106,7 +111,7 @@ def stop_helpers(procs: list[BaseProcess], conns: list[Connection]) -> None:
 
 def helpers_for(workers: int, windows: int) -> int:
     """Helper processes a pass of ``windows`` windows gets when the solve may use ``workers`` processes."""
-    return max(0, workers - 1) if windows >= MIN_WINDOWS else 0
+    return max(0, workers - 1) if windows >= MIN_WINDOWS and may_fork() else 0
 
 
 def _helper_main(conn: Connection, search: WindowFn, spans: list[tuple[int, int]], budget: int,

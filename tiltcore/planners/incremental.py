@@ -37,7 +37,7 @@ from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
 from ..model import Cell, Instance
-from .ahead import Window
+from .ahead import Window, may_fork
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .shorten import maybe_shorten
 from .steps_ahead import StepsAhead
@@ -464,7 +464,7 @@ class Builder(StepGoals):
             counts[int(k)] += 1
         fixed = {inst.seed.cell: int(a.kind[0])} if self.seed else None
         kinds = [g for g in a.kind_glues]
-        if self.helpers:
+        if self.helpers and may_fork():
             self.ahead = StepsAhead(self._helper_search, self.helpers, limits)
         try:
             while True:

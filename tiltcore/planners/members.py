@@ -30,6 +30,11 @@ VARIANTS = {"multi": {"step_multi": True}, "spares": {"spares": True}}
 STOP_GRACE = 2.0
 #: Seconds between two looks at the member processes.
 POLL = 0.05
+#: How much lower (os.nice) a member runs than one before it in the schedule that still runs when
+#: it starts: the earlier member's plan is the one that counts if it finds one, so its processes
+#: (and the helpers its steps take, option workers) get the cores first and later members what
+#: they leave. A niceness cannot be taken back, so a member keeps it when those before it end.
+LATER_NICE = 10
 
 
 @dataclass
@@ -237,8 +242,11 @@ class Forked:
 
     def start(self, k: int, label: str, nodes: int | None, timeout: float | None) -> None:
         here, there = self.ctx.Pipe()
-        args = (there, self.instance, label, nodes, timeout, self.max_mb / self.workers, self.options, self.workers)
-        proc = self.ctx.Process(target=_member_main, args=args, daemon=True)
+        nice = LATER_NICE if any(j < k for j in self.running) else 0
+        args = (there, self.instance, label, nodes, timeout, self.max_mb / self.workers, self.options, self.workers,
+                nice)
+        # not a daemon: an incremental member forks helpers of its own (steps_ahead.py); stop() ends it
+        proc = self.ctx.Process(target=_member_main, args=args)
         proc.start()
         there.close()
         self.running[k] = label
@@ -279,12 +287,18 @@ class Forked:
 
 
 def _member_main(conn: Connection, instance: Instance, label: str, nodes: int | None, timeout: float | None,
-                 max_mb: float, options: dict, workers: int) -> None:
-    """Body of a member process: its share of the address space, the member, its result down the pipe."""
+                 max_mb: float, options: dict, workers: int, nice: int) -> None:
+    """Body of a member process: its share of the address space and its niceness, the member (which may
+    take ``workers`` processes), its result down the pipe."""
     share_address_space(workers)
+    if nice:
+        try:
+            os.nice(nice)
+        except OSError:
+            pass  # where niceness cannot be raised, the member runs as the others do
     limits = Limits(timeout, nodes, max_mb, stop=conn.poll)
     try:
-        result = run_member(instance, label, limits, options)
+        result = run_member(instance, label, limits, {**options, "workers": workers})
     except MemoryError:
         result = Result(Status.BUDGET, reason="out of memory")
     result.status = Status(result.status)

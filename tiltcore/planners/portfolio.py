@@ -193,7 +193,7 @@ def auto(instance: Instance, limits: Limits, options: dict) -> Result:
             runner = Forked(instance, given, limits.max_mb, workers)
             runs, beside = side_by_side(instance, labels, nodes, limits, runner, answered)
         else:
-            runs, beside = in_turn(instance, labels, nodes, limits, given), 0
+            runs, beside = in_turn(instance, labels, nodes, limits, {**given, "workers": workers}), 0
         return conclude(instance, runs, beside, limits, options, total, ahead)
     finally:
         for spec in ahead:
