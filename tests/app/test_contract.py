@@ -39,9 +39,12 @@ _DIR = Path(tempfile.mkdtemp(prefix="tilt-contract-"))
 # the viewer runs too: its page routes are part of the document and are fuzzed with the rest
 APP = create_app(make_settings(_DIR / "tilt.db", max_side=64, max_tiles=50, max_moves=500, max_timeout=30,
                                create_rate=0, max_active_jobs=0, viewer=True, viewer_port=free_port()))
+# a body past the size limit is refused with 413 before it is read, whatever else is wrong with it
 CONFIG = schemathesis.Config.from_dict({
     "checks": {"positive_data_acceptance": {"expected-statuses": ["2xx", "3xx", "401", "403", "404", "409", "422",
-                                                                  "429"]}},
+                                                                  "429"]},
+               "negative_data_rejection": {"expected-statuses": ["400", "401", "403", "404", "405", "406", "409",
+                                                                 "413", "415", "422", "428", "429"]}},
 })
 
 
