@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 
 import numpy as np
@@ -241,3 +242,22 @@ def test_helpers_change_when_a_build_ends_never_how(instances_dir, name: str, fi
                                                                       two.extra["steps"])
     assert "steps_ahead" not in one.extra and two.extra["steps_ahead"] > 0
     assert two.status != "solved" or two.verified
+
+
+def _solve_in_a_daemon(path: str, conn) -> None:
+    inst = formats.load(path)
+    r = planners.solve(inst, "dfp", timeout=None, max_nodes=3_000_000, options={"shorten": False, "workers": 2})
+    conn.send((str(r.status), r.moves, "steps_ahead" in r.extra))
+
+
+def test_a_daemonic_process_builds_without_helpers(instances_dir) -> None:
+    # a daemonic process (a Dask worker's) may not fork: the build goes on alone, with the same plan
+    path = instances_dir / "p2" / "cave_13_40_0_3_fixed_1.json"
+    alone = planners.solve(formats.load(path), "dfp", timeout=None, max_nodes=3_000_000, options={"shorten": False})
+    ctx = multiprocessing.get_context("fork")
+    here, there = ctx.Pipe()
+    proc = ctx.Process(target=_solve_in_a_daemon, args=(str(path), there), daemon=True)
+    proc.start()
+    assert here.poll(120)
+    assert here.recv() == ("solved", alone.moves, False)
+    proc.join()
