@@ -176,3 +176,13 @@ def test_a_member_runs_below_those_before_it_and_takes_the_workers(instances_dir
         for k in list(runner.running):
             runner.stop(k)
     assert done[0].result.status == "solved" and done[0].result.extra["steps_ahead"] > 0
+
+
+def test_members_that_all_end_on_their_shares_charge_alike_in_turn_and_side_by_side(instances_dir) -> None:
+    # each member stops a node or two past its share; the last one still gets exactly its own
+    inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")
+    one, two = (planners.solve(inst, "auto", timeout=300, max_nodes=1_500_000, options={"workers": w})
+                for w in (1, 2))
+    assert one.status == two.status == "budget" and not one.capped and not two.capped
+    assert [r["nodes"] for r in one.extra["tried"]] == [r["nodes"] for r in two.extra["tried"]]
+    assert one.nodes == two.nodes > 1_500_000

@@ -97,9 +97,18 @@ class Limits:
         child.start, child.deadline, child._parent = self.start, self.deadline, self
         return child
 
+    def share(self, nodes: int | None) -> "Limits":
+        """Like :meth:`sub`, but of exactly ``nodes`` (None: all that is left) even where parts before
+        it stopped a node or two past their own budgets: a share fixed in advance then ends alike
+        whether the parts run one after another here or side by side elsewhere (members.py)."""
+        child = self.sub()
+        if nodes is not None:
+            child.max_nodes = max(0, int(nodes))
+        return child
+
     def apart(self, nodes: int | None = None) -> "Limits":
-        """Like :meth:`sub`, but charging nothing here: for work whose nodes are charged later, once."""
-        child = self.sub(nodes)
+        """Like :meth:`share`, but charging nothing here: for work whose nodes are charged later, once."""
+        child = self.share(nodes)
         child._parent = None
         return child
 

@@ -125,7 +125,7 @@ def in_turn(instance: Instance, plan: list[str], nodes: list[int | None], limits
     for label, n in zip(plan, nodes):
         if limits.check() is not None:
             break
-        sub = limits.sub(n)
+        sub = limits.share(n)
         t0 = time.perf_counter()  # report
         result = run_member(instance, label, sub, options)
         runs.append(Run(label, result, sub.spent, time.perf_counter() - t0))  # report
