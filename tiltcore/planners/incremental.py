@@ -41,7 +41,7 @@ from .ahead import Window, may_fork
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .shorten import maybe_shorten
 from .steps_ahead import StepsAhead
-from .step_goals import THRESHOLD, StepGoals  # noqa: F401 -- THRESHOLD: importable from here too
+from .step_goals import THRESHOLD, StepGoals, no_distance_rows  # noqa: F401 -- THRESHOLD: importable from here too
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
 MULTI_MOST = 8
@@ -138,7 +138,7 @@ class Builder(StepGoals):
         #: Processes besides this one that search the steps a build may try next (option workers).
         self.helpers = 0
         self.ahead: StepsAhead | None = None
-        self.no_rows = (np.zeros((1, 1), np.int16), np.full(1, -1, np.int64))
+        self.no_rows = no_distance_rows()
 
     # -- one step ---------------------------------------------------------------------------------
     def root_h(self, state: np.ndarray, goal: Gl.Goal) -> int:
@@ -151,8 +151,8 @@ class Builder(StepGoals):
     def step(self, state: np.ndarray, goal: Gl.Goal, key: tuple, limits: Limits, phase: str) -> tuple[str, str, np.ndarray | None]:
         """Run one step search: ``(status, moves, final state)``; memoised per start and goal."""
         memo_key = (state.tobytes(),) + key
-        hit = self.memo.get(memo_key)
-        if hit is not None and (hit[0] != "budget" or hit[3] >= self.step_nodes):
+        hit = self._known(memo_key)
+        if hit is not None:
             return hit[0], hit[1], hit[2]
         sub = limits.sub(self.step_nodes)
         got = self.ahead.take((memo_key, self.step_nodes), limits) if self.ahead is not None else None
@@ -210,13 +210,18 @@ class Builder(StepGoals):
             self.ahead.ask([])
             return
         ship = {"dmaps": self.no_rows[0], "dkeys": self.no_rows[1]}  # the helpers keep distance rows of their own
-        wanted = []
-        for key, goal in steps:
-            memo_key = (state.tobytes(),) + key
-            hit = self.memo.get(memo_key)
-            if hit is None or (hit[0] == "budget" and hit[3] < self.step_nodes):
-                wanted.append(((memo_key, self.step_nodes), state, goal._replace(**ship), self.step_nodes))
-        self.ahead.ask(wanted)
+        start = state.tobytes()
+        keys = [(start,) + key for key, _ in steps]
+        self.ahead.ask([((memo_key, self.step_nodes), state, goal._replace(**ship), self.step_nodes)
+                        for memo_key, (_, goal) in zip(keys, steps) if self._known(memo_key) is None])
+
+    def _known(self, memo_key: tuple) -> tuple | None:
+        """The memo's outcome of a step where it stands at the current step budget (one that ran out of a
+        smaller budget does not), else None."""
+        hit = self.memo.get(memo_key)
+        if hit is None or (hit[0] == "budget" and hit[3] < self.step_nodes):
+            return None
+        return hit
 
     def _helper_search(self, state: np.ndarray, goal: Gl.Goal, limits: Limits) -> Window:
         """A helper's step search: the goal with the helper's own distance rows."""
@@ -291,7 +296,8 @@ class Builder(StepGoals):
             keys = [(on, o[3], tuple(kinds[c] for c in o[3])) for o in options]
             for k, (_, _, group, new, goal) in enumerate(options):
                 key = keys[k]
-                self.ask_ahead(state, [(keys[j], options[j][4]) for j in range(k + 1, len(options))])
+                if self.ahead is not None:
+                    self.ask_ahead(state, [(keys[j], options[j][4]) for j in range(k + 1, len(options))])
                 phase = f"tile {len(placed) + len(new)}/{n}"
                 status, more, after = self.step(state, goal, key, limits, phase)
                 if status != "solved":

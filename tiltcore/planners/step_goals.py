@@ -24,6 +24,12 @@ THRESHOLD = 4
 DISTANCE_MB = 64.0
 
 
+def no_distance_rows() -> tuple[np.ndarray, np.ndarray]:
+    """An empty cache of distance maps (dmaps, dkeys): for h_DFP, which needs none, and for goals
+    sent to another process, which keeps a cache of its own."""
+    return np.zeros((1, 1), np.int16), np.full(1, -1, np.int64)
+
+
 class StepGoals:
     """Goals of the steps of incremental construction on one instance, guided by ``heuristic``
     (``mmp``, ``mmpt`` or ``dfp``), h weighed by ``scale`` in a step's f."""
@@ -65,7 +71,7 @@ class StepGoals:
         """The cache of distance maps from destinations (MMP needs d(t, x) for every x it meets)."""
         a = self.a
         if self.hmode == Gl.DFP:
-            self.dmaps, self.dkeys = np.zeros((1, 1), np.int16), np.full(1, -1, np.int64)
+            self.dmaps, self.dkeys = no_distance_rows()
             return
         if self.hmode == Gl.MMPT:
             want = int(((self.d_area >= 0) & (self.d_area <= THRESHOLD)).sum())
