@@ -18,8 +18,9 @@ from tiltcore.model import Board, GlueRules, Instance, Tile
 from tiltcore.sim import verify
 
 INCREMENTAL = ("mmp", "mmpt", "dfp")
-#: Each planner as auto runs it: the three, and mmp with spare tiles bonding aside.
-RUNS = [(name, {}) for name in INCREMENTAL] + [("mmp", {"spares": True})]
+#: Each planner as auto runs it: the three, and mmp with spare tiles bonding aside; and mmpt
+#: growing S by whatever fits (option step_fit).
+RUNS = [(name, {}) for name in INCREMENTAL] + [("mmp", {"spares": True}), ("mmpt", {"step_fit": True})]
 SMALL = [i for i in TINY if len(i.target) > 1]
 
 

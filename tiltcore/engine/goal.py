@@ -35,7 +35,7 @@ Goal = namedtuple(
     "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
     "d_area thresh weight dfp pair need2_lo need2_hi dest2_off dfp2 dmaps dkeys scale "
     "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap "
-    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need spare left sub_rel sub_kinds",
+    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need spare left sub_rel sub_kinds fit x_cells",
 )
 
 
@@ -50,7 +50,7 @@ GoalGD = namedtuple("GoalGD", Goal._fields)
 #: a tuple of plain numbers is cheap to pass.
 StepParams = namedtuple(
     "StepParams",
-    "m hmode pair n_alt need_lo need_hi first_lo first_hi dest_off need2_lo need2_hi scale spare thresh weight",
+    "m hmode pair n_alt need_lo need_hi first_lo first_hi dest_off need2_lo need2_hi scale spare thresh weight fit",
 )
 
 
@@ -59,7 +59,7 @@ def step_params(G):
     """The :data:`StepParams` of goal ``G`` (taken once per search chunk)."""
     return StepParams(
         G.m, G.hmode, G.pair, G.n_alt, G.need_lo, G.need_hi, G.first_lo, G.first_hi, G.dest_off, G.need2_lo,
-        G.need2_hi, G.scale, G.spare, G.thresh, G.weight,
+        G.need2_hi, G.scale, G.spare, G.thresh, G.weight, G.fit,
     )
 
 
@@ -93,7 +93,7 @@ def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = NO_FCAP) -> 
         cfg_state=np.zeros(1, dtype), cfg_dist=i16, cfg_kmin=i16, cfg_occ=i32, cfg_label=i32, fcap=fcap,
         n_alt=0, alt_dest=i64, alt_rel=np.zeros((1, 1), np.int64), alt_kinds=np.zeros((1, 1), np.int64),
         alt_reach=np.zeros((1, 1), np.int32), alt_need=np.zeros((1, 2), np.int64), spare=False, left=i64,
-        sub_rel=i64, sub_kinds=i64,
+        sub_rel=i64, sub_kinds=i64, fit=0, x_cells=i64,
     )
 
 

@@ -8,16 +8,18 @@ specialisation for all of them):
 - ``STEP``: one step of incremental construction (paper, Sec. III-B): the
   subassembly S gains one tile of a given kind at a given cell, h_MMP,
   h_MMPT or h_DFP guides it, and a second subassembly, a wrong bond or an S
-  that can no longer slide into X is pruned. ``SLIDE`` steps move the
-  finished polyomino onto X.
+  that can no longer slide into X is pruned; with ``fit``, S grows by
+  whatever keeps it part of X. ``SLIDE`` steps move the finished polyomino
+  onto X.
 - ``CONFIG``: the target assembled, guided towards a given configuration R by
   the Hausdorff cost-to-go of the RRT (paper, Sec. III-C).
 - ``EXACT``: exactly the configuration R (plan shortening), with the same
   consistent Hausdorff bound, so A* finds the fewest steps.
 
 Each family has its module (goal.py: the record, modes and constants;
-distances.py: distance maps; steps.py: STEP and SLIDE; configs.py: CONFIG
-and EXACT); their names are all importable from here.
+distances.py: distance maps; steps.py: STEP and SLIDE; fits.py: what is
+part of X; configs.py: CONFIG and EXACT); their names are all importable
+from here.
 """
 
 from __future__ import annotations
@@ -30,10 +32,11 @@ from .distances import (  # noqa: F401
     distance_row, distance_with_walls, fill_distances, fill_within,
 )
 from .steps import (  # noqa: F401
-    NEEDS_ROW, alt_value, catching_cells, enough_singles, first_value, grow_value, h_mmp,
+    NEEDS_ROW, alt_value, catching_cells, enough_singles, first_value, fit_value, grow_value, h_mmp,
     is_prefix_shape, key_h, kind_at, matching_alternative, needs_row, pair_half_value, rowless_h, singles_h,
     spare_value, step_value, tile_bound, tile_h,
 )
+from .fits import ANY_PLACE, AT_PLACE, FIT, FIT_BONDS, SLIDES_IN, fits_x  # noqa: F401
 from .configs import (  # noqa: F401
     config_tables, config_value, hausdorff, load_config, nearest_state, polyominoes_fit,
     random_state, same_state,

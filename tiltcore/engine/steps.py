@@ -12,7 +12,9 @@ from numba import njit
 
 from .distances import distance_row
 from .goal import DFP, H_SOFT_CAP, INF, KEY_KNEE, MMPT, SLIDE
+from .fits import ANY_PLACE, AT_PLACE, FIT_BONDS, SLIDES_IN, fits_x
 from .heuristics import PRUNED, group_cells
+
 
 @njit(cache=True, inline="always")
 def key_h(v):
@@ -168,6 +170,65 @@ def enough_singles(labels, psize, kind, left):
     return k < 0 or c >= left[k]
 
 
+@njit(cache=True)
+def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue, sub_reach, d_area, dfp,
+              dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells):
+    """:func:`step_value` of a step that grows S by whatever fits (``sp.fit``, no seed).
+
+    Any polyomino larger than S that is part of X at a place it can slide
+    to ends the step. Tiles bond aside freely as long as the polyominoes
+    that are still part of X somewhere (single tiles and S among them)
+    hold at least |X| tiles; with ``sp.spare``, only while single tiles
+    are left for every cell of X besides S; h is the smallest step heuristic from a
+    single tile (with none left, a tile of such a polyomino) to a cell of
+    X beside S (``alt_dest``), over every polyomino shaped like S that can
+    slide into X.
+    """
+    m = sp.m
+    nx = x_cells.shape[0]
+    usable = 0
+    singles = 0
+    part = np.zeros(count, np.uint8)  # 1: the polyomino is part of X somewhere
+    for p in range(count):
+        if psize[p] == 1:
+            singles += 1
+        if psize[p] == 1 or fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, ANY_PLACE):
+            usable += psize[p]
+            part[p] = 1
+    if usable < nx or (sp.spare and singles < nx - (m if m > 1 else 0)):
+        return PRUNED, 0, False
+    for p in range(count):
+        if psize[p] > m and (not sp.spare or singles >= nx - psize[p]) and \
+                fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, SLIDES_IN, sp.fit == FIT_BONDS):
+            return 0, 0, True
+    pw = offs[2]
+    best = INF
+    if m == 1:
+        best = first_value(pos, labels, psize, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest,
+                           alt_need, pw)
+    else:
+        for p in range(count):
+            if psize[p] != m:
+                continue
+            lo = pstart[p]
+            anchor = pcells[lo]
+            if sub_reach[anchor] < 0 or not is_prefix_shape(pos, kind, pcells, lo, m, sub_rel, sub_kinds):
+                continue
+            # single tiles first; polyominoes once none is left (they join in fewer ways); cells beside S
+            # that are walls where it stands open once it moves
+            v = grow_value(pos, labels, psize, p, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+                           alt_dest, alt_need, pw)
+            if v >= INF:
+                v = parts_h(pos, labels, part, p, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
+                            alt_dest, pw)
+            v = min(v, H_SOFT_CAP)
+            if v < best:
+                best = v
+    if best >= INF:
+        return PRUNED, 0, False
+    return key_h(best * sp.scale), 0, False
+
+
 @njit(cache=True, inline="always")
 def singles_h(pos, labels, psize, s, skip, x, lo, hi, hmode, blocked, offs, queue, dfp, d_area, thresh, weight,
               dmaps, dkeys, pw, best):
@@ -237,7 +298,7 @@ def sizes_and_least(pos, labels, count, psize, least):
 @njit(cache=True, inline="always")
 def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
                next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
-               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds):
+               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds, x_cells):
     """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
 
     The subassembly S (``sp.m`` tiles; with a seed, the seed's polyomino) must
@@ -254,7 +315,16 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     (``alt_*``: the offset of each from S's anchor, the grown shape, its
     kinds, its reach map and the needed kind's tiles), whichever a tile
     reaches first; h is the smallest over all of them.
+
+    With ``sp.fit`` (one kind of free tile), S may grow by any tiles at
+    once, a single tile or a whole polyomino, as long as the grown S is
+    still part of X (``x_cells``; without a seed, at a place it can slide
+    to); ``alt_dest`` are then the cells of X beside S.
     """
+    if not seeded and sp.fit > 0 and sp.hmode != SLIDE:
+        group_cells(pos, labels, count, psize, pstart, pcells)
+        return fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue, sub_reach,
+                         d_area, dfp, dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells)
     if not seeded and sp.spare:
         group_cells(pos, labels, count, psize, pstart, pcells)
         return spare_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue,
@@ -281,6 +351,11 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     if s >= 0:
         size = psize[s]
         anchor = pstart[s]
+        if sp.fit > 0 and hmode != SLIDE and size > m:
+            group_cells(pos, labels, count, psize, pstart, pcells)
+            if fits_x(pcells, pstart[s], size, x_cells, blocked, offs, SLIDES_IN if not seeded else AT_PLACE):
+                return 0, 0, True
+            return PRUNED, 0, False
         grown = m + 2 if sp.pair else m + 1
         if (size == grown and hmode != SLIDE) or (sp.pair and size == m + 1):
             group_cells(pos, labels, count, psize, pstart, pcells)  # S's shape is compared
@@ -329,6 +404,29 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     if best >= INF:
         return PRUNED, 0, False
     return key_h(best * sp.scale), 0, False
+
+
+@njit(cache=True, inline="always")
+def parts_h(pos, labels, part, s, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest, pw):
+    """The smallest step heuristic from a tile of a polyomino that is part of X (``part``; a single tile
+    or more) to a cell beside S (polyomino ``s``, first cell ``anchor``)."""
+    hmode, thresh, weight = sp.hmode, sp.thresh, sp.weight
+    best = INF
+    for k in range(sp.n_alt):
+        x = anchor + alt_dest[k]
+        lb = INF
+        for i in range(pos.shape[0]):
+            if labels[i] != s and part[labels[i]]:
+                lb = min(lb, tile_bound(pos[i], x, hmode, dfp, d_area, thresh, weight, pw))
+        if lb >= best:
+            continue
+        row = -1
+        if needs_row(hmode, d_area, thresh, x):
+            row = distance_row(dmaps, dkeys, blocked, offs, x, queue)
+        for i in range(pos.shape[0]):
+            if labels[i] != s and part[labels[i]]:
+                best = min(best, tile_h(pos[i], x, row, hmode, dfp, d_area, thresh, weight, dmaps, pw))
+    return best
 
 
 @njit(cache=True)

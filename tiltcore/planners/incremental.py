@@ -25,14 +25,13 @@ plan and nodes, sooner.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..building import BuildingOrders, drawn_tilings
 from ..engine import goals as Gl
-from ..engine.grid import bfs_distance, reaches_mask
+from ..engine.grid import reaches_mask
 from ..engine.heuristics import PRUNED
 from ..engine.kernels import labels_of
 from ..engine.search import Search, evaluate_root, make_problem, make_work, new_caches, projected
@@ -40,8 +39,9 @@ from ..model import Cell, Instance
 from .ahead import Window, may_fork
 from .base import NODES_PER_SECOND, Limits, Result, register, work_left
 from .shorten import maybe_shorten
+from .fitting import StepSearches, fit_build
 from .steps_ahead import StepsAhead
-from .step_goals import THRESHOLD, StepGoals, no_distance_rows  # noqa: F401 -- THRESHOLD: importable from here too
+from .step_goals import THRESHOLD, no_distance_rows  # noqa: F401 -- THRESHOLD: importable from here too
 
 #: Most cells one step without a seed may grow S at (the likeliest first).
 MULTI_MOST = 8
@@ -105,7 +105,7 @@ class Stats:
     extra: dict = field(default_factory=dict)
 
 
-class Builder(StepGoals):
+class Builder(StepSearches):
     """The step searches of incremental construction on one instance.
 
     ``heuristic`` is ``mmp``, ``mmpt`` or ``dfp``; ``mode`` the search of each
@@ -135,6 +135,9 @@ class Builder(StepGoals):
         #: Without a seed, let one step grow S at any of several cells
         #: (option step_multi; off, each step adds one given cell, as in the paper).
         self.multi = False
+        #: With one kind of free tile, let a step grow S by any tiles that keep it part of X (option
+        #: step_fit, fitting.py) instead of following building orders.
+        self.fit = False
         #: Processes besides this one that search the steps a build may try next (option workers).
         self.helpers = 0
         self.ahead: StepsAhead | None = None
@@ -423,45 +426,6 @@ class Builder(StepGoals):
             best[s] = min(hs)
         return sorted(starts, key=lambda s: (best[s], s))
 
-    def preference(self) -> Callable[[Cell], list[int]]:
-        """Kinds to try per cell of X, the kinds with the nearest tiles first.
-
-        With a seed, a cell only takes kinds of which some free tile can get
-        there at all: every tile that ends a step next to the seed's
-        polyomino where its glue sticks stays there, and that polyomino only
-        grows, so paths through such cells (of the polyomino at the start)
-        are closed for good. Leaving out the other kinds is sound, so "no
-        tiling" still proves the instance infeasible.
-        """
-        a = self.a
-        state = a.initial_state()
-        s = self.scratch
-        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, s.occ, s.labels, s.stack)
-        labels = s.labels.copy()
-        by_kind = {}
-        for k, (lo, hi) in self.groups.items():
-            free = [i for i in range(lo, hi) if not (self.seed and labels[i] == labels[0])]
-            if not free:
-                continue
-            starts = state[free].astype(np.int64)
-            if self.seed:
-                blocked = a.blocked.copy()
-                Gl.catching_cells(state, labels, labels[0], a.kind, k, a.stick, a.offs, a.blocked, -1, blocked)
-                dist = Gl.distance_with_walls(bfs_distance(blocked, starts, a.offs), blocked, a.offs)
-                for i in range(a.n):
-                    if labels[i] == labels[0]:
-                        dist[state[i]] = -1
-            else:
-                dist = bfs_distance(a.blocked, starts, a.offs)
-            by_kind[k] = dist
-
-        def prefer(cell: Cell) -> list[int]:
-            c = a.cell(*cell)
-            avail = [k for k, dist in by_kind.items() if dist[c] >= 0]
-            return sorted(avail, key=lambda k: (by_kind[k][c], k))
-
-        return prefer
-
     def solve(self, limits: Limits) -> Result:
         """Try tilings and their building orders until one is realised (or limits end it)."""
         a, inst = self.a, self.instance
@@ -476,7 +440,10 @@ class Builder(StepGoals):
             while True:
                 self.round_end = self.stats.nodes + ROUND_BUILDS * self.step_nodes * len(inst.target)
                 try:
-                    found_any = self._tilings(inst, kinds, counts, fixed, limits)
+                    if self.fit:
+                        found_any = fit_build(self, limits)
+                    else:
+                        found_any = self._tilings(inst, kinds, counts, fixed, limits)
                 except Escalate:
                     self.stats.capped = 0
                     self.step_nodes *= 4
@@ -570,6 +537,7 @@ def run_incremental(instance: Instance, limits: Limits, options: dict, heuristic
         scale=int(options.get("step_weight", STEP_WEIGHT)),
     )
     builder.multi = bool(options.get("step_multi", False))
+    builder.fit = bool(options.get("step_fit", False)) and builder.fit_kind() is not None and not builder.seed
     builder.project = bool(options.get("step_project", True))
     builder.helpers = max(0, int(options.get("workers", 1)) - 1)
     spare_tiles = builder.a.n > len(builder.a.target_cells)

@@ -9,6 +9,8 @@ them; incremental.py's Builder searches them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..engine import goals as Gl
@@ -153,6 +155,45 @@ class StepGoals:
         Gl.catching_cells(state, s.labels, s.labels[0], a.kind, need, a.stick, a.offs, a.blocked, x, blocked)
         return bfs_distance(blocked, np.array([x], np.int64), a.offs)
 
+    def preference(self) -> Callable[[Cell], list[int]]:
+        """Kinds to try per cell of X, the kinds with the nearest tiles first.
+
+        With a seed, a cell only takes kinds of which some free tile can get
+        there at all: every tile that ends a step next to the seed's
+        polyomino where its glue sticks stays there, and that polyomino only
+        grows, so paths through such cells (of the polyomino at the start)
+        are closed for good. Leaving out the other kinds is sound, so "no
+        tiling" still proves the instance infeasible.
+        """
+        a = self.a
+        state = a.initial_state()
+        s = self.scratch
+        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, s.occ, s.labels, s.stack)
+        labels = s.labels.copy()
+        by_kind = {}
+        for k, (lo, hi) in self.groups.items():
+            free = [i for i in range(lo, hi) if not (self.seed and labels[i] == labels[0])]
+            if not free:
+                continue
+            starts = state[free].astype(np.int64)
+            if self.seed:
+                blocked = a.blocked.copy()
+                Gl.catching_cells(state, labels, labels[0], a.kind, k, a.stick, a.offs, a.blocked, -1, blocked)
+                dist = Gl.distance_with_walls(bfs_distance(blocked, starts, a.offs), blocked, a.offs)
+                for i in range(a.n):
+                    if labels[i] == labels[0]:
+                        dist[state[i]] = -1
+            else:
+                dist = bfs_distance(a.blocked, starts, a.offs)
+            by_kind[k] = dist
+
+        def prefer(cell: Cell) -> list[int]:
+            c = a.cell(*cell)
+            avail = [k for k, dist in by_kind.items() if dist[c] >= 0]
+            return sorted(avail, key=lambda k: (by_kind[k][c], k))
+
+        return prefer
+
     def multi_goal(self, placed: list[int], news: list[tuple[int, ...]], goals: list[Gl.Goal]) -> Gl.Goal:
         """A step goal (no seed) reached when S grows at any of the cells ``news``.
 
@@ -175,3 +216,69 @@ class StepGoals:
             alt_dest[j] = new[0] - anchor
         return goals[0]._replace(n_alt=k, alt_dest=alt_dest, alt_rel=alt_rel, alt_kinds=alt_kinds,
                                  alt_reach=alt_reach, alt_need=alt_need)
+
+    # -- S grows by whatever fits X (option fit) ----------------------------------------------------
+    def fit_kind(self) -> int | None:
+        """The one kind of free tile, where there is one (the steps of option fit need it), else None."""
+        a = self.a
+        kinds = set(a.kind[a.fixed == 0].tolist())
+        return int(kinds.pop()) if len(kinds) == 1 else None
+
+    def fit_mode(self) -> int:
+        """FIT_BONDS where the one kind of free tile sticks on every side to every side, else FIT."""
+        k = self.fit_kind()
+        return Gl.FIT_BONDS if bool(self.a.stick[:, k, k].all()) else Gl.FIT
+
+    def fitting(self, state: np.ndarray, more_than: int) -> np.ndarray | None:
+        """The cells (sorted) of the largest polyomino of more than ``more_than`` tiles in ``state`` that is
+        part of X where it can be (with a seed: the seed's, where it stands), or None."""
+        a, sc = self.a, self.scratch
+        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
+        labels = sc.labels[: a.n]
+        xs = np.sort(a.target_cells).astype(np.int64)
+        best = None
+        for p in ([labels[0]] if self.seed else np.unique(labels)):
+            cells = np.sort(state[labels == p].astype(np.int64))
+            if len(cells) > more_than and (best is None or len(cells) > len(best)) and \
+                    Gl.fits_x(cells, 0, len(cells), xs, a.blocked, a.offs, Gl.AT_PLACE if self.seed else Gl.SLIDES_IN,
+                              self.fit_mode() == Gl.FIT_BONDS):
+                best = cells
+        return best
+
+    def fit_goal(self, sub: np.ndarray | None) -> Gl.Goal:
+        """The step goal of S (cells ``sub`` where it stands now; None: no S yet) growing by any tiles
+        while it stays part of X; h guides the nearest single tile to any cell of X beside S."""
+        a = self.a
+        k = self.fit_kind()
+        lo, hi = self.groups[k]
+        xs = np.sort(a.target_cells).astype(np.int64)
+        in_x = set(xs.tolist())
+        m = 1 if sub is None else len(sub)
+        sides = a.offs[:4].tolist()
+        reach = np.full(a.cells, -1, np.int32)  # anchors from which S slides to one of its places in X
+        if sub is None:  # any two single tiles that X has side by side
+            dests = {d for d in sides if any(int(x) + d in in_x for x in xs)}
+        else:  # the cells of X beside S, at every place in X that S can slide to
+            anchor = int(sub[0])
+            dests = set()
+            for x in xs:
+                v = int(x) - anchor
+                placed = set((sub + v).tolist())
+                if not placed <= in_x or (self.seed and v != 0):
+                    continue
+                if not self.seed:
+                    r = translation_distance(sub - anchor, m, anchor + v, a.blocked, a.offs)
+                    if r[anchor] < 0:
+                        continue
+                    reach[r >= 0] = 0
+                dests |= {c + d - v - anchor for c in placed for d in sides if c + d in in_x and c + d not in placed}
+        alt = np.array(sorted(dests), np.int64)
+        kinds = np.full(m, k, np.int64)
+        return Gl.empty_goal(Gl.STEP, a.dtype)._replace(
+            hmode=self.hmode, m=m, d_area=self.d_area, thresh=THRESHOLD, weight=self.area_size, dmaps=self.dmaps,
+            dkeys=self.dkeys, scale=self.scale, fit=self.fit_mode(), x_cells=xs, sub_reach=reach,
+            sub_rel=np.zeros(1, np.int64) if sub is None else sub - sub[0], sub_kinds=kinds,
+            need_lo=lo, need_hi=hi, first_lo=lo, first_hi=hi, n_alt=len(alt), alt_dest=alt,
+            alt_rel=np.zeros((len(alt), 1), np.int64), alt_kinds=np.zeros((len(alt), 1), np.int64),
+            alt_reach=np.zeros((len(alt), 1), np.int32), alt_need=np.tile(np.array([lo, hi], np.int64), (len(alt), 1)),
+        )
