@@ -38,7 +38,24 @@ def test_where_every_contact_bonds_a_cell_needs_a_side_a_tile_can_step_in_from()
     assert part_of_x(notch, every_contact=True)
 
 
+def grows(pieces: list[list[tuple[int, int]]]) -> bool:
+    """grows_into_x of the first piece ((row, column) cells) beside the others, all on the board."""
+    cells = [sorted(r * PW + c for r, c in piece) for piece in pieces]
+    pcells = np.array([c for piece in cells for c in piece], np.int64)
+    psize = np.array([len(piece) for piece in cells] + [0], np.int64)
+    pstart = np.concatenate([[0], np.cumsum(psize[:-1])]).astype(np.int64)
+    return bool(Gl.grows_into_x(pcells, pstart, psize, len(cells), 0, X, BLOCKED, OFFS, True))
+
+
+def test_s_grows_only_where_the_pieces_left_can_fill_what_x_then_misses() -> None:
+    s = [(r, c) for r in range(3, 6) for c in range(3, 6) if r != 3 or c == 3]  # X but two cells of a row
+    assert grows([s, [(7, 1), (7, 2)]])  # a domino lying as the gap does
+    assert not grows([s, [(1, 7), (2, 7)]])  # one standing: it fits X, but not there
+    assert grows([s, [(1, 7), (2, 7)], [(8, 8)], [(1, 1)]])  # two single tiles are enough
+
+
 @pytest.mark.parametrize("file", ["p1/cave_3_30_3_1_notfixed_1", "p1/cave_6_30_3_1_notfixed_1",
+                                  "p1/cave_6_20_0_1_notfixed_1",
                                   "p1/maze_5_20_1_1_notfixed_1", "p2/cave_13_40_3_1_notfixed_1"])
 def test_steps_that_grow_s_by_whatever_fits_build_targets_that_stick_everywhere(instances_dir, file: str) -> None:
     inst = formats.load(instances_dir / f"{file}.json")

@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from .grid import fits
+from .keys import shape_key
 
 #: ``fit`` of a step goal: S grows by whatever fits X, and whether every two tiles that touch bond.
 FIT, FIT_BONDS = 1, 2
@@ -19,6 +20,22 @@ FIT, FIT_BONDS = 1, 2
 #: seed's), anywhere it can slide from into its place (walls alone in the
 #: way), or anywhere at all.
 AT_PLACE, SLIDES_IN, ANY_PLACE = 0, 1, 2
+
+
+@njit(cache=True)
+def cells_key(pcells, lo, size):
+    """Key of a polyomino where it stands: its sorted cells."""
+    return shape_key(pcells[lo:lo + size], size)
+
+
+@njit(cache=True)
+def ruled_out(dead, pcells, lo, size):
+    """True if the polyomino's key (:func:`cells_key`) is among the sorted keys ``dead``."""
+    if dead.shape[0] == 0:
+        return False
+    key = cells_key(pcells, lo, size)
+    i = np.searchsorted(dead, key)
+    return i < dead.shape[0] and dead[i] == key
 
 
 @njit(cache=True)
@@ -51,6 +68,56 @@ def fits_x(pcells, lo, size, x_cells, blocked, offs, where, every_contact=False)
             if open_to_all(pcells, lo, size, v, x_cells, offs[2], every_contact):
                 ends[k_end] = p0 + v
                 k_end += 1
+    if k_end == 0:
+        return False
+    rel = np.empty(size, np.int64)
+    for k in range(size):
+        rel[k] = pcells[lo + k] - p0
+    return slides_to(rel, size, p0, ends[:k_end], blocked, offs)
+
+
+@njit(cache=True)
+def grows_into_x(pcells, pstart, psize, count, p, x_cells, blocked, offs, every_contact):
+    """True if polyomino ``p`` (of ``count``, cells in ``pcells[pstart[p]:]``) is part of X at a place it
+    can slide to, and the other polyominoes that fit into what X then misses (single tiles among
+    them) hold as many tiles as it misses: a piece that fits X only elsewhere can no longer join."""
+    lo = pstart[p]
+    size = psize[p]
+    nx = x_cells.shape[0]
+    if size > nx:
+        return False
+    p0 = pcells[lo]
+    singles = 0
+    for q in range(count):
+        if q != p and psize[q] == 1:
+            singles += 1
+    ends = np.empty(nx, np.int64)
+    k_end = 0
+    missing = np.empty(nx, np.int64)
+    for j in range(nx):
+        v = x_cells[j] - p0
+        k_miss = 0
+        inside = True
+        k = 0
+        for c in x_cells:  # both sorted: walk them side by side
+            while k < size and pcells[lo + k] + v < c:
+                inside = False  # a cell of p outside X
+                k += 1
+            if k < size and pcells[lo + k] + v == c:
+                k += 1
+            else:
+                missing[k_miss] = c
+                k_miss += 1
+        if not inside or k < size or not open_to_all(pcells, lo, size, v, x_cells, offs[2], every_contact):
+            continue
+        have = singles
+        for q in range(count):
+            if q != p and 1 < psize[q] <= k_miss and \
+                    fits_x(pcells, pstart[q], psize[q], missing[:k_miss], blocked, offs, ANY_PLACE):
+                have += psize[q]
+        if have >= k_miss:
+            ends[k_end] = p0 + v
+            k_end += 1
     if k_end == 0:
         return False
     rel = np.empty(size, np.int64)

@@ -35,7 +35,7 @@ Goal = namedtuple(
     "mode hmode m need_lo need_hi first_lo first_hi dest_off next_rel next_kinds sub_reach next_reach "
     "d_area thresh weight dfp pair need2_lo need2_hi dest2_off dfp2 dmaps dkeys scale "
     "cfg_state cfg_dist cfg_kmin cfg_occ cfg_label fcap "
-    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need spare left sub_rel sub_kinds fit x_cells",
+    "n_alt alt_dest alt_rel alt_kinds alt_reach alt_need spare left sub_rel sub_kinds fit x_cells fit_dead",
 )
 
 
@@ -93,7 +93,7 @@ def empty_goal(mode: int = GD, dtype: type = np.uint16, fcap: int = NO_FCAP) -> 
         cfg_state=np.zeros(1, dtype), cfg_dist=i16, cfg_kmin=i16, cfg_occ=i32, cfg_label=i32, fcap=fcap,
         n_alt=0, alt_dest=i64, alt_rel=np.zeros((1, 1), np.int64), alt_kinds=np.zeros((1, 1), np.int64),
         alt_reach=np.zeros((1, 1), np.int32), alt_need=np.zeros((1, 2), np.int64), spare=False, left=i64,
-        sub_rel=i64, sub_kinds=i64, fit=0, x_cells=i64,
+        sub_rel=i64, sub_kinds=i64, fit=0, x_cells=i64, fit_dead=np.zeros(0, np.int64),
     )
 
 

@@ -113,7 +113,8 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
     d_area, dfp, dfp2, dmaps, dkeys = G.d_area, G.dfp, G.dfp2, G.dmaps, G.dkeys
     cfg_state, cfg_dist, cfg_kmin, cfg_occ, cfg_label = G.cfg_state, G.cfg_dist, G.cfg_kmin, G.cfg_occ, G.cfg_label
     alt_dest, alt_rel, alt_kinds, alt_reach, alt_need = G.alt_dest, G.alt_rel, G.alt_kinds, G.alt_reach, G.alt_need
-    left, sub_rel, sub_kinds, x_cells = G.left, G.sub_rel, G.sub_kinds, G.x_cells
+    left, sub_rel, sub_kinds = G.left, G.sub_rel, G.sub_kinds
+    fit_arrays = (G.x_cells, G.fit_dead)  # one argument: step_value takes as many as it can inline
     sp = step_params(G)  # the goal's scalars: G itself is not handed on inside the loop
     goal_mode = G.mode
     n_target = target_cells.shape[0]
@@ -307,7 +308,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 hv, aux, term = step_value(
                     child, labels2, ccount, sp, kind, has_seed, blocked, offs, psize, pstart, pcells, queue,
                     next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
-                    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds, x_cells,
+                    alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds, fit_arrays,
                 )
             elif not goal and cfg_goal and hv != PRUNED and not term:
                 hv, aux, term = config_value(

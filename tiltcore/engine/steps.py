@@ -12,7 +12,7 @@ from numba import njit
 
 from .distances import distance_row
 from .goal import DFP, H_SOFT_CAP, INF, KEY_KNEE, MMPT, SLIDE
-from .fits import ANY_PLACE, AT_PLACE, FIT_BONDS, SLIDES_IN, fits_x
+from .fits import ANY_PLACE, AT_PLACE, FIT_BONDS, SLIDES_IN, fits_x, grows_into_x, ruled_out
 from .heuristics import PRUNED, group_cells
 
 
@@ -172,7 +172,7 @@ def enough_singles(labels, psize, kind, left):
 
 @njit(cache=True)
 def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue, sub_reach, d_area, dfp,
-              dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells):
+              dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells, fit_dead):
     """:func:`step_value` of a step that grows S by whatever fits (``sp.fit``, no seed).
 
     Any polyomino larger than S that is part of X at a place it can slide
@@ -182,16 +182,14 @@ def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells
     are left for every cell of X besides S; h is the smallest step heuristic from a
     single tile (with none left, a tile of such a polyomino) to a cell of
     X beside S (``alt_dest``), over every polyomino shaped like S that can
-    slide into X.
+    slide into X. A grown S in ``fit_dead`` is pruned (:func:`ruled_out`).
     """
     m = sp.m
     nx = x_cells.shape[0]
-    usable = 0
-    singles = 0
+    usable, singles = 0, 0
     part = np.zeros(count, np.uint8)  # 1: the polyomino is part of X somewhere
     for p in range(count):
-        if psize[p] == 1:
-            singles += 1
+        singles += psize[p] == 1
         if psize[p] == 1 or fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, ANY_PLACE):
             usable += psize[p]
             part[p] = 1
@@ -199,7 +197,9 @@ def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells
         return PRUNED, 0, False
     for p in range(count):
         if psize[p] > m and (not sp.spare or singles >= nx - psize[p]) and \
-                fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, SLIDES_IN, sp.fit == FIT_BONDS):
+                grows_into_x(pcells, pstart, psize, count, p, x_cells, blocked, offs, sp.fit == FIT_BONDS):
+            if ruled_out(fit_dead, pcells, pstart[p], psize[p]):
+                return PRUNED, 0, False  # an S the build went on from in vain
             return 0, 0, True
     pw = offs[2]
     best = INF
@@ -298,7 +298,7 @@ def sizes_and_least(pos, labels, count, psize, least):
 @njit(cache=True, inline="always")
 def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstart, pcells, queue,
                next_rel, next_kinds, sub_reach, next_reach, d_area, dfp, dfp2, dmaps, dkeys,
-               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds, x_cells):
+               alt_dest, alt_rel, alt_kinds, alt_reach, alt_need, left, sub_rel, sub_kinds, fit_arrays):
     """``(h, aux, terminal)`` of a configuration in an incremental step, or PRUNED.
 
     The subassembly S (``sp.m`` tiles; with a seed, the seed's polyomino) must
@@ -318,13 +318,15 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
 
     With ``sp.fit`` (one kind of free tile), S may grow by any tiles at
     once, a single tile or a whole polyomino, as long as the grown S is
-    still part of X (``x_cells``; without a seed, at a place it can slide
-    to); ``alt_dest`` are then the cells of X beside S.
+    still part of X (``fit_arrays``: X's sorted cells and the keys of S's
+    ruled out; without a seed, at a place it can slide to); ``alt_dest``
+    are then the cells of X beside S.
     """
+    x_cells, fit_dead = fit_arrays
     if not seeded and sp.fit > 0 and sp.hmode != SLIDE:
         group_cells(pos, labels, count, psize, pstart, pcells)
         return fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue, sub_reach,
-                         d_area, dfp, dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells)
+                         d_area, dfp, dmaps, dkeys, alt_dest, alt_need, sub_rel, sub_kinds, x_cells, fit_dead)
     if not seeded and sp.spare:
         group_cells(pos, labels, count, psize, pstart, pcells)
         return spare_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells, queue,

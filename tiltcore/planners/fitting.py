@@ -33,6 +33,9 @@ class StepSearches(StepGoals):
 #: while single tiles are left for all of X besides S (else while polyominoes that are part of X
 #: hold them), and the weight on h. Each may end on another S, from which the rest may be easier.
 WAYS = ((True, 2), (False, 2), (True, 4), (False, 1))
+#: How many grown S's one way of a step may end on, each one the build went on from in vain
+#: ruled out for the next.
+TRIES = 3
 
 
 def fit_build(builder: StepSearches, limits: Limits) -> str | bool:
@@ -50,15 +53,19 @@ def fit_build(builder: StepSearches, limits: Limits) -> str | bool:
         m = 1 if sub is None else len(sub)
         shape = None if sub is None else (sub - sub[0]).tobytes()
         for singles, weight in WAYS:
-            goal = builder.fit_goal(sub)._replace(spare=singles, scale=weight)
-            key = ("fit", m, shape, singles, weight)
-            status, more, after = builder.step(state, goal, key, limits, f"tile {m + 1}/{n}")
-            grown = builder.fitting(after, m) if status == "solved" else None
-            if grown is None:  # a solved step always ends on one
-                continue
-            done = grow(after, grown, moves + more)
-            if done is not None:
-                return done
+            tried: list[int] = []  # keys of the grown S's this way ended on in vain
+            for _ in range(TRIES):
+                goal = builder.fit_goal(sub)._replace(spare=singles, scale=weight,
+                                                      fit_dead=np.array(sorted(tried), np.int64))
+                key = ("fit", m, shape, singles, weight, tuple(tried))
+                status, more, after = builder.step(state, goal, key, limits, f"tile {m + 1}/{n}")
+                grown = builder.fitting(after, m) if status == "solved" else None
+                if grown is None:  # a solved step always ends on one
+                    break
+                done = grow(after, grown, moves + more)
+                if done is not None:
+                    return done
+                tried.append(int(Gl.cells_key(grown, 0, len(grown))))
         dead.add(state.tobytes())
         return None
 

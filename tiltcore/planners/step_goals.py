@@ -16,6 +16,7 @@ import numpy as np
 from ..engine import goals as Gl
 from ..engine.arrays import Arrays, compile_instance
 from ..engine.grid import bfs_distance, translation_distance
+from ..engine.heuristics import group_cells
 from ..engine.kernels import labels_of
 from ..model import Cell, Instance
 from .base import PlannerError
@@ -230,20 +231,21 @@ class StepGoals:
         return Gl.FIT_BONDS if bool(self.a.stick[:, k, k].all()) else Gl.FIT
 
     def fitting(self, state: np.ndarray, more_than: int) -> np.ndarray | None:
-        """The cells (sorted) of the largest polyomino of more than ``more_than`` tiles in ``state`` that is
-        part of X where it can be (with a seed: the seed's, where it stands), or None."""
+        """The cells (sorted) of the largest polyomino of more than ``more_than`` tiles in ``state`` that a
+        step of option fit may grow S into (engine/fits.py, ``grows_into_x``), or None."""
         a, sc = self.a, self.scratch
-        labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
-        labels = sc.labels[: a.n]
+        count = labels_of(state, a.kind, a.fixed, a.has_seed, a.stick, a.offs, sc.occ, sc.labels, sc.stack)
+        psize = np.zeros(count + 1, np.int64)
+        pstart = np.zeros(count + 1, np.int64)
+        pcells = np.zeros(a.n, np.int64)
+        group_cells(state.astype(np.int64), sc.labels[: a.n], count, psize, pstart, pcells)
         xs = np.sort(a.target_cells).astype(np.int64)
         best = None
-        for p in ([labels[0]] if self.seed else np.unique(labels)):
-            cells = np.sort(state[labels == p].astype(np.int64))
-            if len(cells) > more_than and (best is None or len(cells) > len(best)) and \
-                    Gl.fits_x(cells, 0, len(cells), xs, a.blocked, a.offs, Gl.AT_PLACE if self.seed else Gl.SLIDES_IN,
-                              self.fit_mode() == Gl.FIT_BONDS):
-                best = cells
-        return best
+        for p in range(count):
+            if psize[p] > more_than and (best is None or psize[p] > psize[best]) and Gl.grows_into_x(
+                    pcells, pstart, psize, count, p, xs, a.blocked, a.offs, self.fit_mode() == Gl.FIT_BONDS):
+                best = p
+        return None if best is None else pcells[pstart[best]:pstart[best] + psize[best]].copy()
 
     def fit_goal(self, sub: np.ndarray | None) -> Gl.Goal:
         """The step goal of S (cells ``sub`` where it stands now; None: no S yet) growing by any tiles
