@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .grid import fits
+from .grid import slide_search
 from .keys import shape_key
 
 #: ``fit`` of a step goal: S grows by whatever fits X, and whether every two tiles that touch bond.
@@ -68,12 +68,7 @@ def fits_x(pcells, lo, size, x_cells, blocked, offs, where, every_contact=False)
             if open_to_all(pcells, lo, size, v, x_cells, offs[2], every_contact):
                 ends[k_end] = p0 + v
                 k_end += 1
-    if k_end == 0:
-        return False
-    rel = np.empty(size, np.int64)
-    for k in range(size):
-        rel[k] = pcells[lo + k] - p0
-    return slides_to(rel, size, p0, ends[:k_end], blocked, offs)
+    return slides_to(pcells, lo, size, ends[:k_end], blocked, offs)
 
 
 @njit(cache=True)
@@ -118,12 +113,7 @@ def grows_into_x(pcells, pstart, psize, count, p, x_cells, blocked, offs, every_
         if have >= k_miss:
             ends[k_end] = p0 + v
             k_end += 1
-    if k_end == 0:
-        return False
-    rel = np.empty(size, np.int64)
-    for k in range(size):
-        rel[k] = pcells[lo + k] - p0
-    return slides_to(rel, size, p0, ends[:k_end], blocked, offs)
+    return slides_to(pcells, lo, size, ends[:k_end], blocked, offs)
 
 
 @njit(cache=True)
@@ -186,24 +176,15 @@ def open_to_all(pcells, lo, size, v, x_cells, pw, every_contact):
 
 
 @njit(cache=True)
-def slides_to(rel, size, start, ends, blocked, offs):
-    """True if the shape at anchor ``start`` can slide (walls alone in the way) to an anchor in ``ends``."""
+def slides_to(pcells, lo, size, ends, blocked, offs):
+    """True if the polyomino at ``pcells[lo:lo+size]`` can slide (walls alone in the way) to one of the
+    anchors ``ends``."""
+    if ends.shape[0] == 0:
+        return False
     n = blocked.shape[0]
+    rel = pcells[lo:lo + size] - pcells[lo]
+    goal = np.zeros(n, np.uint8)
+    goal[ends] = 1
     seen = np.zeros(n, np.uint8)
     queue = np.empty(n, np.int64)
-    seen[start] = 1
-    queue[0] = start
-    head, tail = 0, 1
-    while head < tail:
-        a = queue[head]
-        head += 1
-        for e in ends:
-            if a == e:
-                return True
-        for d in range(4):
-            b = a + offs[d]
-            if 0 <= b < n and not seen[b] and fits(b, rel, size, blocked):
-                seen[b] = 1
-                queue[tail] = b
-                tail += 1
-    return False
+    return slide_search(rel, size, pcells[lo], blocked, goal, True, offs, seen, queue)[0]

@@ -109,6 +109,12 @@ def reaches_mask(rel, size, start, blocked, mask, offs, seen, queue):
     (all in one translation component). ``seen`` is a scratch array of zeros,
     left as zeros on return.
     """
+    return slide_search(rel, size, start, blocked, mask, False, offs, seen, queue)
+
+
+@njit(cache=True)
+def slide_search(rel, size, start, blocked, goal, anchors, offs, seen, queue):
+    """:func:`reaches_mask`, or with ``anchors`` whether the shape can slide to an anchor marked in ``goal``."""
     n = blocked.shape[0]
     seen[start] = 1
     queue[0] = start
@@ -118,7 +124,7 @@ def reaches_mask(rel, size, start, blocked, mask, offs, seen, queue):
     while head < tail and not found:
         a = queue[head]
         head += 1
-        if inside(a, rel, size, mask):
+        if (goal[a] != 0) if anchors else inside(a, rel, size, goal):
             found = True
             break
         for d in range(4):
