@@ -49,7 +49,7 @@ def fits_x(pcells, lo, size, x_cells, blocked, offs, where, every_contact=False)
     if size > nx:
         return False
     p0 = pcells[lo]
-    ends = np.empty(nx, np.int64)  # its anchors at its places in X
+    ends = np.empty(nx if where == SLIDES_IN else 0, np.int64)  # its anchors at its places in X
     k_end = 0
     for j in range(nx):
         v = x_cells[j] - p0

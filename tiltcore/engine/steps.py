@@ -187,12 +187,10 @@ def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells
     m = sp.m
     nx = x_cells.shape[0]
     usable, singles = 0, 0
-    part = np.zeros(count, np.uint8)  # 1: the polyomino is part of X somewhere
     for p in range(count):
         singles += psize[p] == 1
         if psize[p] == 1 or fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, ANY_PLACE):
             usable += psize[p]
-            part[p] = 1
     if usable < nx or (sp.spare and singles < nx - (m if m > 1 else 0)):
         return PRUNED, 0, False
     for p in range(count):
@@ -219,8 +217,8 @@ def fit_value(pos, labels, count, sp, kind, blocked, offs, psize, pstart, pcells
             v = grow_value(pos, labels, psize, p, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
                            alt_dest, alt_need, pw)
             if v >= INF:
-                v = parts_h(pos, labels, part, p, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys,
-                            alt_dest, pw)
+                v = parts_h(pos, labels, psize, pstart, pcells, count, x_cells, p, anchor, sp, blocked, offs, queue,
+                            d_area, dfp, dmaps, dkeys, alt_dest, pw)
             v = min(v, H_SOFT_CAP)
             if v < best:
                 best = v
@@ -408,11 +406,14 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     return key_h(best * sp.scale), 0, False
 
 
-@njit(cache=True, inline="always")
-def parts_h(pos, labels, part, s, anchor, sp, blocked, offs, queue, d_area, dfp, dmaps, dkeys, alt_dest, pw):
-    """The smallest step heuristic from a tile of a polyomino that is part of X (``part``; a single tile
-    or more) to a cell beside S (polyomino ``s``, first cell ``anchor``)."""
+@njit(cache=True)
+def parts_h(pos, labels, psize, pstart, pcells, count, x_cells, s, anchor, sp, blocked, offs, queue, d_area, dfp,
+            dmaps, dkeys, alt_dest, pw):
+    """The smallest step heuristic from a tile of any polyomino part of X to a cell beside S (``s``, ``anchor``)."""
     hmode, thresh, weight = sp.hmode, sp.thresh, sp.weight
+    part = np.zeros(count, np.uint8)  # 1: the polyomino is part of X somewhere
+    for p in range(count):
+        part[p] = psize[p] == 1 or fits_x(pcells, pstart[p], psize[p], x_cells, blocked, offs, ANY_PLACE)
     best = INF
     for k in range(sp.n_alt):
         x = anchor + alt_dest[k]
