@@ -16,10 +16,9 @@ from .keys import shape_key
 #: ``fit`` of a step goal: S grows by whatever fits X, and whether every two tiles that touch bond.
 FIT, FIT_BONDS = 1, 2
 
-#: Where :func:`fits_x` lets a polyomino be part of X: where it stands (a
-#: seed's), anywhere it can slide from into its place (walls alone in the
-#: way), or anywhere at all.
-AT_PLACE, SLIDES_IN, ANY_PLACE = 0, 1, 2
+#: Where :func:`fits_x` lets a polyomino be part of X: anywhere it can slide
+#: from into its place (walls alone in the way), or anywhere at all.
+SLIDES_IN, ANY_PLACE = 1, 2
 
 
 @njit(cache=True)
@@ -42,7 +41,7 @@ def ruled_out(dead, pcells, lo, size):
 def fits_x(pcells, lo, size, x_cells, blocked, offs, where, every_contact=False):
     """True if the polyomino at ``pcells[lo:lo+size]`` is part of X (sorted cells ``x_cells``).
 
-    ``where`` is AT_PLACE, SLIDES_IN or ANY_PLACE; SLIDES_IN also asks that
+    ``where`` is SLIDES_IN or ANY_PLACE; SLIDES_IN also asks that
     the cells of X it leaves free can still be filled (see open_to_all).
     """
     nx = x_cells.shape[0]
@@ -53,8 +52,6 @@ def fits_x(pcells, lo, size, x_cells, blocked, offs, where, every_contact=False)
     k_end = 0
     for j in range(nx):
         v = x_cells[j] - p0
-        if v != 0 and where == AT_PLACE:
-            continue
         inside = True
         for k in range(size):
             c = pcells[lo + k] + v

@@ -36,7 +36,7 @@ from .steps import (  # noqa: F401
     is_prefix_shape, key_h, kind_at, matching_alternative, needs_row, pair_half_value, rowless_h, singles_h,
     spare_value, step_value, tile_bound, tile_h,
 )
-from .fits import ANY_PLACE, AT_PLACE, FIT, FIT_BONDS, SLIDES_IN, cells_key, fits_x, grows_into_x  # noqa: F401
+from .fits import ANY_PLACE, FIT, FIT_BONDS, SLIDES_IN, cells_key, fits_x, grows_into_x  # noqa: F401
 from .configs import (  # noqa: F401
     config_tables, config_value, hausdorff, load_config, nearest_state, polyominoes_fit,
     random_state, same_state,

@@ -12,7 +12,7 @@ from numba import njit
 
 from .distances import distance_row
 from .goal import DFP, H_SOFT_CAP, INF, KEY_KNEE, MMPT, SLIDE
-from .fits import ANY_PLACE, AT_PLACE, FIT_BONDS, SLIDES_IN, fits_x, grows_into_x, ruled_out
+from .fits import ANY_PLACE, FIT_BONDS, fits_x, grows_into_x, ruled_out
 from .heuristics import PRUNED, group_cells
 
 
@@ -314,11 +314,11 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     kinds, its reach map and the needed kind's tiles), whichever a tile
     reaches first; h is the smallest over all of them.
 
-    With ``sp.fit`` (one kind of free tile), S may grow by any tiles at
-    once, a single tile or a whole polyomino, as long as the grown S is
-    still part of X (``fit_arrays``: X's sorted cells and the keys of S's
-    ruled out; without a seed, at a place it can slide to); ``alt_dest``
-    are then the cells of X beside S.
+    With ``sp.fit`` (no seed, one kind of free tile), S may grow by any
+    tiles at once, a single tile or a whole polyomino, as long as the grown
+    S is still part of X at a place it can slide to (``fit_arrays``: X's
+    sorted cells and the keys of S's ruled out); ``alt_dest`` are then the
+    cells of X beside S.
     """
     x_cells, fit_dead = fit_arrays
     if not seeded and sp.fit > 0 and sp.hmode != SLIDE:
@@ -351,11 +351,6 @@ def step_value(pos, labels, count, sp, kind, seeded, blocked, offs, psize, pstar
     if s >= 0:
         size = psize[s]
         anchor = pstart[s]
-        if sp.fit > 0 and hmode != SLIDE and size > m:
-            group_cells(pos, labels, count, psize, pstart, pcells)
-            if fits_x(pcells, pstart[s], size, x_cells, blocked, offs, SLIDES_IN if not seeded else AT_PLACE):
-                return 0, 0, True
-            return PRUNED, 0, False
         grown = m + 2 if sp.pair else m + 1
         if (size == grown and hmode != SLIDE) or (sp.pair and size == m + 1):
             group_cells(pos, labels, count, psize, pstart, pcells)  # S's shape is compared

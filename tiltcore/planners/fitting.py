@@ -46,7 +46,7 @@ def fit_build(builder: StepSearches, limits: Limits) -> str | bool:
 
     def grow(state: np.ndarray, sub: np.ndarray | None, moves: str) -> str | None:
         if sub is not None and len(sub) == n:
-            more = "" if builder.seed else slide(state)
+            more = slide(state)
             return None if more is None else moves + more
         if state.tobytes() in dead:
             return None

@@ -266,13 +266,12 @@ class StepGoals:
             for x in xs:
                 v = int(x) - anchor
                 placed = set((sub + v).tolist())
-                if not placed <= in_x or (self.seed and v != 0):
+                if not placed <= in_x:
                     continue
-                if not self.seed:
-                    r = translation_distance(sub - anchor, m, anchor + v, a.blocked, a.offs)
-                    if r[anchor] < 0:
-                        continue
-                    reach[r >= 0] = 0
+                r = translation_distance(sub - anchor, m, anchor + v, a.blocked, a.offs)
+                if r[anchor] < 0:
+                    continue
+                reach[r >= 0] = 0
                 dests |= {c + d - v - anchor for c in placed for d in sides if c + d in in_x and c + d not in placed}
         alt = np.array(sorted(dests), np.int64)
         kinds = np.full(m, k, np.int64)
