@@ -218,7 +218,7 @@ class StepGoals:
         return goals[0]._replace(n_alt=k, alt_dest=alt_dest, alt_rel=alt_rel, alt_kinds=alt_kinds,
                                  alt_reach=alt_reach, alt_need=alt_need)
 
-    # -- S grows by whatever fits X (option fit) ----------------------------------------------------
+    # -- S grows by whatever fits X (option step_fit) ----------------------------------------------------
     def fit_kind(self) -> int | None:
         """The one kind of free tile, where there is one (the steps of option fit need it), else None."""
         a = self.a
@@ -240,10 +240,11 @@ class StepGoals:
         pcells = np.zeros(a.n, np.int64)
         group_cells(state.astype(np.int64), sc.labels[: a.n], count, psize, pstart, pcells)
         xs = np.sort(a.target_cells).astype(np.int64)
+        bonds = self.fit_mode() == Gl.FIT_BONDS
         best = None
         for p in range(count):
-            if psize[p] > more_than and (best is None or psize[p] > psize[best]) and Gl.grows_into_x(
-                    pcells, pstart, psize, count, p, xs, a.blocked, a.offs, self.fit_mode() == Gl.FIT_BONDS):
+            if psize[p] > more_than and (best is None or psize[p] > psize[best]) and \
+                    Gl.grows_into_x(pcells, pstart, psize, count, p, xs, a.blocked, a.offs, bonds):
                 best = p
         return None if best is None else pcells[pstart[best]:pstart[best] + psize[best]].copy()
 
