@@ -443,7 +443,8 @@ def test_viewer_in_chromium_needs_the_cookie_and_acts_with_its_token(tmp_path: P
 
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=str(chromium), headless=True,
-                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+                                         args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
+                                               "--disable-gpu-rasterization", "--disable-gpu-compositing"])
             try:
                 stranger = browser.new_context()
                 page = stranger.new_page()

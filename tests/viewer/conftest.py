@@ -15,7 +15,7 @@ from typing import Any, Iterator
 import httpx
 import pytest
 
-from viewer_support import CHROMIUM, CHROMIUM_ARGS, Service, Tabs, free_port, wait_for
+from viewer_support import CHROMIUM, CHROMIUM_ARGS, Pages, Service, Tabs, free_port, wait_for
 
 
 @pytest.fixture(scope="session")
@@ -64,9 +64,14 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
+@pytest.fixture(scope="session")
+def pages(browser: Any) -> Pages:
+    return Pages(browser)
+
+
 @pytest.fixture
-def tabs(browser: Any, service: Service) -> Iterator[Tabs]:
-    t = Tabs(browser, service.viewer)
+def tabs(pages: Pages, service: Service) -> Iterator[Tabs]:
+    t = Tabs(pages, service.viewer)
     try:
         yield t
     finally:

@@ -13,9 +13,10 @@ import httpx
 
 CHROMIUM = Path("/usr/bin/chromium")
 #: Software WebGL (SwiftShader) renders the scene headless; tests run as root. The page's own
-#: content is rasterized on the CPU by Skia: through SwiftShader it cost the GPU process a third more.
+#: content is rasterized and composited on the CPU: through SwiftShader, rasterizing cost the GPU
+#: process a third more, and compositing more than half of what a page load costs it.
 CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
-                 "--disable-gpu-rasterization"]
+                 "--disable-gpu-rasterization", "--disable-gpu-compositing"]
 #: A laptop's window: every frame SwiftShader draws costs CPU by the pixel (960x600 puts tiles under the panel).
 VIEWPORT = {"width": 1152, "height": 720}
 
@@ -82,19 +83,40 @@ class Service:
         return job
 
 
+class Pages:
+    """Browser tabs kept for the whole session: a tab a test is done with goes back to
+    ``about:blank`` and serves the next test, which saves it starting a renderer and
+    compiling the viewer's scripts again (half of what opening a link costs)."""
+
+    def __init__(self, browser: Any):
+        self.browser = browser
+        self.free: list = []
+
+    def take(self) -> Any:
+        return self.free.pop() if self.free else self.browser.new_page(viewport=VIEWPORT)
+
+    def give_back(self, page: Any) -> None:
+        try:
+            page.goto("about:blank")
+        except Exception:  # a tab that cannot even leave its page is not reused
+            page.close()
+            return
+        self.free.append(page)
+
+
 class Tabs:
     """Opens viewer links in browser tabs and finds each tab's viewer session."""
 
-    def __init__(self, browser: Any, viewer: Any):
-        self.browser = browser
+    def __init__(self, pages: Pages, viewer: Any):
+        self.pages = pages
         self.viewer = viewer
-        self.pages: list = []
+        self.open_pages: list = []
 
     def open(self, url: str, timeout: float = 60.0) -> tuple[Any, Any]:
-        """A new tab on ``url``; returns the page and its (opened) viewer session."""
+        """A tab on ``url``; returns the page and its (opened) viewer session."""
         known = set(self.viewer.sessions)
-        page = self.browser.new_page(viewport=VIEWPORT)
-        self.pages.append(page)
+        page = self.pages.take()
+        self.open_pages.append(page)
         page.goto(url)
 
         def session() -> Any:
@@ -113,8 +135,8 @@ class Tabs:
         return page, s
 
     def close(self) -> None:
-        for p in self.pages:
-            p.close()
+        for p in self.open_pages:
+            self.pages.give_back(p)
 
 
 def close_notices(page: Any) -> None:
