@@ -14,17 +14,19 @@ import pytest
 from tiltcore import formats, planners, runs  # noqa: F401 -- runs: the members' way to a cluster
 from tiltcore.planners.base import NODES_PER_SECOND, Limits
 from tiltcore.planners.members import LATER_NICE, Forked, budgets
+from tiltcore.planners.portfolio import schedule
 from tiltcore.planners.speculate import Speculation
 from tiltcore.result import Result
 
 TILT = str(Path(sys.executable).parent / "tilt")
 P1 = "p1/maze_4_20_1_3_notfixed_1.json"
-#: A p3 instance whose first member, mmpt, does not answer in its share (2.2 M nodes at this
-#: budget); mmp with spare tiles, the second, does (with about 550,000 nodes), so members run side
-#: by side with two workers, and the second one's plan is refined while the first one still runs
-#: (the second runs below the first, so the first's share must leave it the time).
-LATER = "p3/cave_20_160_10_3_notfixed_1.json"
-LATER_NODES = 12_000_000
+#: An instance whose first member, mmpt with spare tiles, does not answer in its share (1.5 M
+#: nodes at this budget); mmp with steps of several tiles, the second, does (with about 780,000
+#: nodes), so members run side by side with two workers, and the second one's plan is refined
+#: while the first one still runs (the second runs below the first, so the first's share must
+#: leave it the time).
+LATER = "p2_unseen/cave_15_80_5_1_notfixed_2.json"
+LATER_NODES = 3_000_000
 
 
 def test_limits_charge_the_work_of_their_parts() -> None:
@@ -78,7 +80,7 @@ def test_workers_give_the_plan_of_one_worker(one_worker) -> None:
     inst, one = one_worker
     two = planners.solve(inst, "auto", timeout=300, max_nodes=LATER_NODES, options={"workers": 2})
     assert one.status == two.status == "solved" and not one.capped and not two.capped
-    assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt", "mmp:spares"]
+    assert [r["planner"] for r in one.extra["tried"]][:2] == ["mmpt:spares", "mmp:multi"]
     assert one.extra["length_after"] < one.extra["length_before"]
     first, second = two.extra["tried"][:2]  # a plan found while the first member runs is refined at once
     assert bool(two.extra.get("refined_ahead")) == (second["seconds"] < first["seconds"])
@@ -179,10 +181,13 @@ def test_a_member_runs_below_those_before_it_and_takes_the_workers(instances_dir
 
 
 def test_members_that_all_end_on_their_shares_charge_alike_in_turn_and_side_by_side(instances_dir) -> None:
-    # each member stops a node or two past its share; the last one still gets exactly its own
+    # each member stops a node or two past its share and is charged the share, so that a guess at
+    # what the members before a plan charge holds (speculate.py); the last one gets what is left
     inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")
     one, two = (planners.solve(inst, "auto", timeout=300, max_nodes=1_500_000, options={"workers": w})
                 for w in (1, 2))
     assert one.status == two.status == "budget" and not one.capped and not two.capped
     assert [r["nodes"] for r in one.extra["tried"]] == [r["nodes"] for r in two.extra["tried"]]
-    assert one.nodes == two.nodes > 1_500_000
+    shares = budgets(schedule(inst), 1_500_000, budgeted=True)
+    assert [r["nodes"] for r in one.extra["tried"]] == shares
+    assert one.nodes == two.nodes == 1_500_000

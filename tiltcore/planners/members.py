@@ -51,6 +51,14 @@ class Run:
         """True if the run settles the instance: a plan, or a proof that there is none."""
         return self.result.status in (Status.SOLVED, Status.INFEASIBLE)
 
+    def settled(self, share: int | None) -> "Run":
+        """This run as it is charged: one that ended on its share, exactly the share (its last chunk
+        of work may pass it by a few nodes), so that what the members before a plan charge is
+        known before they end (speculate.py)."""
+        if share is not None and self.result.status == Status.BUDGET and self.nodes > share:
+            self.nodes = share
+        return self
+
     def row(self) -> dict:
         return {"planner": self.label, "status": str(self.result.status), "nodes": self.nodes,
                 "seconds": round(self.seconds, 3)}
@@ -128,7 +136,8 @@ def in_turn(instance: Instance, plan: list[str], nodes: list[int | None], limits
         sub = limits.share(n)
         t0 = time.perf_counter()  # report
         result = run_member(instance, label, sub, options)
-        runs.append(Run(label, result, sub.spent, time.perf_counter() - t0))  # report
+        runs.append(Run(label, result, sub.spent, time.perf_counter() - t0).settled(n))  # report
+        limits.charge(runs[-1].nodes - sub.spent)  # sub charged what it spent as it went
         if runs[-1].verdict() or result.status == Status.CANCELLED:
             break
     return runs
@@ -162,7 +171,7 @@ def side_by_side(
                 if nxt < min(first, len(plan)) and limits.check() is None:
                     # no room where the runner runs them (a cluster busy with other
                     # work): the next member runs here, as in_turn would run it
-                    done[nxt] = run_here(instance, plan[nxt], nodes[nxt], limits, runner.options)
+                    done[nxt] = run_here(instance, plan[nxt], nodes[nxt], limits, runner.options).settled(nodes[nxt])
                     if done[nxt].verdict() or done[nxt].result.status == Status.CANCELLED:
                         first = nxt
                     nxt += 1
@@ -179,7 +188,7 @@ def side_by_side(
                 if k > first:
                     wasted += run.nodes
                     continue
-                done[k] = run
+                done[k] = run.settled(nodes[k])
                 if run.verdict() or run.result.status == Status.CANCELLED:
                     first = k
                     for j in [j for j in runner.running if j > k]:
