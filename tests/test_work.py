@@ -184,10 +184,10 @@ def test_members_that_all_end_on_their_shares_charge_alike_in_turn_and_side_by_s
     # each member stops a node or two past its share and is charged the share, so that a guess at
     # what the members before a plan charge holds (speculate.py); the last one gets what is left
     inst = formats.load(instances_dir / "p3" / "cave_25_80_10_1_notfixed_1.json")
-    one, two = (planners.solve(inst, "auto", timeout=300, max_nodes=1_500_000, options={"workers": w})
+    one, two = (planners.solve(inst, "auto", timeout=300, max_nodes=500_000, options={"workers": w})
                 for w in (1, 2))
     assert one.status == two.status == "budget" and not one.capped and not two.capped
     assert [r["nodes"] for r in one.extra["tried"]] == [r["nodes"] for r in two.extra["tried"]]
-    shares = budgets(schedule(inst), 1_500_000, budgeted=True)
+    shares = budgets(schedule(inst), 500_000, budgeted=True)
     assert [r["nodes"] for r in one.extra["tried"]] == shares
-    assert one.nodes == two.nodes == 1_500_000
+    assert one.nodes == two.nodes == 500_000

@@ -132,20 +132,22 @@ def test_an_unreachable_scheduler_leaves_jobs_queued_and_health_degraded(tmp_pat
         assert c.get(f"/api/jobs/{job['id']}").json()["status"] == "queued"
 
 
-#: A p3 instance whose first member does not answer in its share and whose second does (tests/test_work.py).
-LATER = "p3/cave_20_160_10_3_notfixed_1.json"
+#: An instance whose first member does not answer in its share and whose second does (tests/test_work.py).
+LATER = "p2_unseen/cave_15_80_5_1_notfixed_2.json"
+LATER_NODES = 3_000_000
 
 
 def test_an_auto_jobs_members_run_on_the_cluster_and_plan_as_one_worker(tmp_path, cluster, instances_dir):
     path = instances_dir / LATER
     options = {"shorten": False}
-    local = planners.solve(formats.load(path), "auto", timeout=300, max_nodes=8_000_000,
+    local = planners.solve(formats.load(path), "auto", timeout=300, max_nodes=LATER_NODES,
                            options={**options, "workers": 1})
+    assert [r["status"] for r in local.extra["tried"]] == ["budget", "solved"]
     db = tmp_path / "tilt.db"
     with TestClient(create_app(make_settings(db, dask_scheduler=cluster))) as c:
         wait_ready(c)
         bid = create_board(c, json.loads(path.read_text()))
-        job = wait_job(c, submit(c, bid, planner="auto", timeout_s=300, max_nodes=8_000_000, options=options)["id"],
+        job = wait_job(c, submit(c, bid, planner="auto", timeout_s=300, max_nodes=LATER_NODES, options=options)["id"],
                        timeout=300)
         assert job["status"] == "solved" and job["result"]["capped"] is False, job
         moves = c.get(f"/api/jobs/{job['id']}/solution").json()["moves"]
