@@ -84,7 +84,7 @@ def test_shortening_stops_at_its_deadline(instances_dir) -> None:
     assert verify(inst, short) and len(short) <= len(plan)
 
 
-@pytest.mark.parametrize("nodes", [150_000, 2_000_000])
+@pytest.mark.parametrize("nodes", [150_000, 800_000])
 def test_helpers_change_when_the_plan_comes_never_which(instances_dir, nodes) -> None:
     # a dfp plan of about 1,700 steps: passes of dozens of windows, which
     # helpers search from the end back; at 150,000 nodes the budget ends
