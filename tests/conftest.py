@@ -8,6 +8,7 @@ from any working directory. A missing data file is an error, never a skip.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -51,6 +52,16 @@ def _existing(path: Path) -> Path:
     """``path`` itself; fails the test (not skips it) when the file is missing."""
     assert path.exists(), f"{path} is missing from the repository"
     return path
+
+
+@pytest.fixture(scope="session", autouse=True)
+def shared_optima(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The worker processes of a parallel run share the optima the brute force finds (tests/naive.py)
+    in the run's temporary folder, which they all have below them."""
+    import naive
+
+    parallel = "PYTEST_XDIST_WORKER" in os.environ
+    naive.share_optima(tmp_path_factory.getbasetemp().parent / "optima" if parallel else None)
 
 
 @pytest.fixture(scope="session")

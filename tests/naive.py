@@ -6,7 +6,7 @@ set of tile pairs (bonds are permanent), derives polyominoes from them, and
 decides which polyominoes are blocked by repeating the rule until nothing
 changes. The fast simulator must agree with it on every step.
 
-Below the simulator: plain versions of what the heuristics and goals compute
+Below the simulator: the shortest plan by exhaustive search, and plain versions of what the heuristics and goals compute
 (distance maps, the target area, Hausdorff distances, the whole state graph
 of a small instance with every state's true distance to the goal), so the
 compiled kernels can be checked against them.
@@ -14,9 +14,15 @@ compiled kernels can be checked against them.
 
 from __future__ import annotations
 
+import fcntl
+import functools
+import hashlib
+import json
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 
+from tiltcore import formats
 from tiltcore.model import Instance
 
 VEC = {"N": (0, -1), "E": (1, 0), "S": (0, 1), "W": (-1, 0)}
@@ -170,6 +176,66 @@ class NaiveSim:
     def assembled(self, target) -> bool:
         target = set(map(tuple, target))
         return any({self.pos[i] for i in g} == target for g in self.polyominoes())
+
+
+# -- the shortest plan, by exhaustive search ----------------------------------
+
+#: Where the test worker processes of one run share the optima they found (see ``share_optima``).
+_shared: Path | None = None
+
+
+def share_optima(folder: Path | None) -> None:
+    """Keep the optima :func:`brute_force` finds in ``folder`` too, for the other worker processes
+    of the same test run: the infeasible tiny instances take seconds each to search through."""
+    global _shared
+    _shared = folder
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+
+
+@functools.cache
+def brute_force(inst: Instance, limit: int = 200_000) -> int | None:
+    """Shortest plan length by exhaustive search, None if no plan exists.
+
+    Kept per instance (instances compare by identity), since several test
+    modules check the planners against the same tiny instances.
+    """
+    if _shared is None:
+        return _shortest(inst, limit)
+    key = hashlib.sha256(formats.dumps(inst).encode()).hexdigest()[:24]
+    with open(_shared / f"{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one process searches, the others wait and read
+        found = _shared / f"{key}.json"
+        if found.exists():
+            return json.loads(found.read_text())["optimum"]
+        best = _shortest(inst, limit)
+        found.write_text(json.dumps({"optimum": best}))
+        return best
+
+
+def _shortest(inst: Instance, limit: int) -> int | None:
+    start = NaiveSim.from_instance(inst)
+    target = inst.target_set
+    if start.assembled(target):
+        return 0
+    seen = {(tuple(start.pos), frozenset(start.bonds))}
+    todo = deque([(start, 0)])
+    while todo:
+        sim, depth = todo.popleft()
+        for m in "NESW":
+            nxt = NaiveSim(sim.width, sim.height, sim.walls, sim.glues, sim.fixed, sim.pairs, sim.reflexive,
+                           list(sim.pos), set(sim.bonds))
+            if not nxt.step(m):
+                continue
+            key = (tuple(nxt.pos), frozenset(nxt.bonds))
+            if key in seen:
+                continue
+            if nxt.assembled(target):
+                return depth + 1
+            seen.add(key)
+            todo.append((nxt, depth + 1))
+        assert len(seen) < limit, "instance too large for the brute force"
+    return None
 
 
 # -- plain versions of the heuristics' ingredients ---------------------------------

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_planners import TINY, brute_force
+from naive import brute_force
+from test_planners import TINY
 
 from tiltcore import formats, planners
 from tiltcore.engine.arrays import compile_instance

@@ -7,7 +7,8 @@ import os
 
 import numpy as np
 import pytest
-from test_planners import TINY, brute_force, line_instance
+from naive import brute_force
+from test_planners import TINY, line_instance
 
 from tiltcore import formats, planners
 from tiltcore.planners import incremental

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from test_planners import TINY, brute_force, line_instance
+from naive import brute_force
+from test_planners import TINY, line_instance
 
 from tiltcore import planners
 from tiltcore.sim import verify

@@ -1,56 +1,23 @@
 """The simultaneous planners against a brute-force search, and their limits.
 
-``brute_force`` below explores every configuration with the naive simulator
-of tests/naive.py; bfs and gd must match its shortest plan length, every
+``brute_force`` (tests/naive.py) explores every configuration with the naive
+simulator; bfs and gd must match its shortest plan length, every
 planner must find a plan exactly when it finds one, and report
 ``infeasible`` exactly when it proves there is none.
 """
 
 from __future__ import annotations
 
-import functools
 import random
 import threading
-from collections import deque
 
 import numpy as np
 import pytest
-from naive import NaiveSim
+from naive import brute_force
 
 from tiltcore import formats, planners
 from tiltcore.model import Board, GlueRules, Instance, InstanceError, Tile
 from tiltcore.sim import verify
-
-
-@functools.cache
-def brute_force(inst: Instance, limit: int = 200_000) -> int | None:
-    """Shortest plan length by exhaustive search, None if no plan exists.
-
-    Kept per instance (instances compare by identity), since several test
-    modules check the planners against the same tiny instances.
-    """
-    start = NaiveSim.from_instance(inst)
-    target = inst.target_set
-    if start.assembled(target):
-        return 0
-    seen = {(tuple(start.pos), frozenset(start.bonds))}
-    todo = deque([(start, 0)])
-    while todo:
-        sim, depth = todo.popleft()
-        for m in "NESW":
-            nxt = NaiveSim(sim.width, sim.height, sim.walls, sim.glues, sim.fixed, sim.pairs, sim.reflexive,
-                           list(sim.pos), set(sim.bonds))
-            if not nxt.step(m):
-                continue
-            key = (tuple(nxt.pos), frozenset(nxt.bonds))
-            if key in seen:
-                continue
-            if nxt.assembled(target):
-                return depth + 1
-            seen.add(key)
-            todo.append((nxt, depth + 1))
-        assert len(seen) < limit, "instance too large for the brute force"
-    return None
 
 
 def tiny_instance(seed: int) -> Instance:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import random
 
 import pytest
-from test_planners import TINY, brute_force, line_instance
+from naive import brute_force
+from test_planners import TINY, line_instance
 
 from tiltcore import formats, planners
 from tiltcore.model import Board, GlueRules, Instance, Tile
