@@ -249,7 +249,7 @@ def check_complete(out: Path, folder: Path, planners: list[str]) -> None:
 def test_a_sweep_killed_midway_resumes_without_duplicate_or_gap(slow_dir, tmp_path, how):
     out = tmp_path / "r.jsonl"
     planners = ["bfs", "gd"]
-    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.5", "--grace", "1", "--workers", "1", "--out", str(out)]
+    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.3", "--grace", "1", "--workers", "1", "--out", str(out)]
     proc = start_bench(args, tmp_path / "first.log")
     wait_rows(out, proc, 2)
     proc.send_signal(how)
@@ -271,7 +271,7 @@ def test_a_sweep_killed_midway_resumes_without_duplicate_or_gap(slow_dir, tmp_pa
 def test_a_dask_sweep_interrupted_and_resumed_is_complete(slow_dir, tmp_path, cluster):
     out = tmp_path / "r.jsonl"
     planners = ["bfs", "gd"]
-    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.5", "--grace", "1", "--dask", cluster, "--out", str(out)]
+    args = [str(slow_dir), "--planner", *planners, "--timeout", "0.3", "--grace", "1", "--dask", cluster, "--out", str(out)]
     proc = start_bench(args, tmp_path / "first.log")
     wait_rows(out, proc, 2)
     proc.send_signal(signal.SIGINT)
