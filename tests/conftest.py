@@ -11,6 +11,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 
@@ -62,6 +63,16 @@ def shared_optima(tmp_path_factory: pytest.TempPathFactory) -> None:
 
     parallel = "PYTEST_XDIST_WORKER" in os.environ
     naive.share_optima(tmp_path_factory.getbasetemp().parent / "optima" if parallel else None)
+
+
+@pytest.fixture(scope="session")
+def cluster() -> Iterator[str]:
+    """The address of a LocalCluster of two single-threaded worker processes on loopback, warmed
+    by the run layer's preload hook; one for every module that needs it (each costs seconds of CPU)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=":0", memory_limit=0, preload=["tiltcore.runs.worker"]) as c:
+        yield c.scheduler_address
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,6 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 
@@ -201,15 +200,6 @@ def test_a_sweep_at_a_node_budget_repeats_its_rows_and_is_a_new_experiment(tiny_
     assert summary["series"] == ["bfs@50n", "bfs@5,000n"]
     md = (tmp_path / "report" / "summary.md").read_text()
     assert "50 nodes, 5,000 nodes (a node budget repeats on any machine" in md and "median nodes" in md
-
-
-@pytest.fixture(scope="module")
-def cluster() -> Iterator[str]:
-    """A LocalCluster of two worker processes on loopback, warmed by the bench preload hook."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=":0", memory_limit=0, preload=["tiltcore.runs.worker"]) as c:
-        yield c.scheduler_address
 
 
 def test_a_sweep_on_a_dask_cluster_gives_the_same_rows(tiny_dir, tmp_path, cluster):

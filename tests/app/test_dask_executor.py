@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 from fastapi.testclient import TestClient
@@ -25,14 +24,6 @@ from tiltcore import formats, planners
 from tiltcore.sim import verify
 
 distributed = pytest.importorskip("distributed")
-
-
-@pytest.fixture(scope="module")
-def cluster() -> Iterator[str]:
-    """The address of a LocalCluster with two single-threaded worker processes."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=":0", memory_limit=0) as c:
-        yield c.scheduler_address
 
 
 def dask_client(tmp_path: Path, address: str) -> TestClient:
