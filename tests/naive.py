@@ -173,6 +173,16 @@ class NaiveSim:
             moved = True
         raise AssertionError("a full tilt did not come to rest")
 
+    def after(self, move: str) -> "NaiveSim | None":
+        """A copy of this board one step ``move`` later; None if nothing moves."""
+        nxt = NaiveSim(self.width, self.height, self.walls, self.glues, self.fixed, self.pairs, self.reflexive,
+                       list(self.pos), set(self.bonds))
+        return nxt if nxt.step(move) else None
+
+    def key(self) -> tuple:
+        """The configuration: where every tile stands and which pairs are bonded."""
+        return tuple(self.pos), frozenset(self.bonds)
+
     def assembled(self, target) -> bool:
         target = set(map(tuple, target))
         return any({self.pos[i] for i in g} == target for g in self.polyominoes())
@@ -218,21 +228,17 @@ def _shortest(inst: Instance, limit: int) -> int | None:
     target = inst.target_set
     if start.assembled(target):
         return 0
-    seen = {(tuple(start.pos), frozenset(start.bonds))}
+    seen = {start.key()}
     todo = deque([(start, 0)])
     while todo:
         sim, depth = todo.popleft()
         for m in "NESW":
-            nxt = NaiveSim(sim.width, sim.height, sim.walls, sim.glues, sim.fixed, sim.pairs, sim.reflexive,
-                           list(sim.pos), set(sim.bonds))
-            if not nxt.step(m):
-                continue
-            key = (tuple(nxt.pos), frozenset(nxt.bonds))
-            if key in seen:
+            nxt = sim.after(m)
+            if nxt is None or nxt.key() in seen:
                 continue
             if nxt.assembled(target):
                 return depth + 1
-            seen.add(key)
+            seen.add(nxt.key())
             todo.append((nxt, depth + 1))
         assert len(seen) < limit, "instance too large for the brute force"
     return None
@@ -354,18 +360,17 @@ def state_graph(inst: Instance, limit: int = 20_000) -> StateGraph:
     """Explore every configuration reachable from the start (breadth first), then the distances back from the goal."""
     start = NaiveSim.from_instance(inst)
     target = inst.target_set
-    index = {(tuple(start.pos), frozenset(start.bonds)): 0}
+    index = {start.key(): 0}
     sims = [start]
     edges = []
     k = 0
     while k < len(sims):
         sim = sims[k]
         for m in "NESW":
-            nxt = NaiveSim(sim.width, sim.height, sim.walls, sim.glues, sim.fixed, sim.pairs, sim.reflexive,
-                           list(sim.pos), set(sim.bonds))
-            if not nxt.step(m):
+            nxt = sim.after(m)
+            if nxt is None:
                 continue
-            key = (tuple(nxt.pos), frozenset(nxt.bonds))
+            key = nxt.key()
             if key not in index:
                 index[key] = len(sims)
                 sims.append(nxt)
