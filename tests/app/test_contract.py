@@ -13,6 +13,7 @@ open cells, that a planner suits the board), and such refusals are 422.
 
 from __future__ import annotations
 
+import atexit
 import shutil
 import tempfile
 import threading
@@ -75,6 +76,16 @@ class _Uvicorn(threading.Thread):
 
 
 SERVER = _Uvicorn().__enter__()
+
+
+@atexit.register
+def _stop() -> None:
+    """Stop the server and remove its folder; at exit too, since every process that collects this
+    module starts the server and not every one runs a test of it."""
+    SERVER.__exit__()
+    shutil.rmtree(_DIR, ignore_errors=True)
+
+
 URL = f"http://127.0.0.1:{SERVER.port}"
 schema = schemathesis.openapi.from_url(f"{URL}/openapi.json", config=CONFIG)
 
@@ -87,8 +98,7 @@ def running_service() -> Iterator[None]:
         httpx.post(f"{URL}/api/jobs", json={"board_id": bid, "planner": "bfs", "timeout_s": 5})
         yield
     finally:
-        SERVER.__exit__()
-        shutil.rmtree(_DIR, ignore_errors=True)
+        _stop()
 
 
 @schema.parametrize()
