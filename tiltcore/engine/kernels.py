@@ -29,14 +29,14 @@ def direction_offsets(pw):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def fill_occupancy(pos, occ):
     """Write ``tile index + 1`` into ``occ`` at every tile's cell."""
     for i in range(pos.shape[0]):
         occ[pos[i]] = i + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def clear_occupancy(pos, occ):
     for i in range(pos.shape[0]):
         occ[pos[i]] = 0
@@ -139,7 +139,7 @@ def step_positions(pos, d, labels, count, fixed, blocked, offs, occ, blocked_pol
     return moved
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def sort_range(a, lo, hi):
     """Insertion sort of ``a[lo:hi]`` in place: the ranges here hold a few dozen values."""
     for i in range(lo + 1, hi):
@@ -239,7 +239,7 @@ def replay_states(pos, moves, kind, fixed, has_seed, stick, blocked, offs, group
 MASK_POLYS = 63
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def low_mask(count):
     """Mask of bits ``0..count-1`` for 1 <= count <= 63, with no signed overflow on the way."""
     half = np.int64(1) << (count - 1)
@@ -271,7 +271,7 @@ def poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front):
                 front[d, li] |= np.int64(1) << labels[j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def stay_mask(d, count, walls, front):
     """Mask of the polyominoes a step in ``d`` leaves in place (see step_positions):
     those blocked by a wall, and then those with one that stays in front."""
@@ -285,7 +285,7 @@ def stay_mask(d, count, walls, front):
         m = grown
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def move_out(pos, labels, stay, off, out, o):
     """Positions after a step into ``out[o:o + n]``: tiles of the polyominoes
     outside mask ``stay`` move by ``off``.
@@ -297,14 +297,14 @@ def move_out(pos, labels, stay, off, out, o):
         out[o + i] = pos[i] + off * (1 - ((stay >> labels[i]) & 1))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def canonicalize_at(a, o, group_start):
     """:func:`canonicalize` of the state in ``a[o:o + n]``."""
     for g in range(group_start.shape[0] - 1):
         sort_range(a, o + group_start[g], o + group_start[g + 1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def zobrist_at(a, o, kind, zobrist):
     """:func:`zobrist_hash` of the state in ``a[o:o + n]``."""
     h = np.int64(0)

@@ -52,7 +52,7 @@ else:
         _prefetch(arr, i)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def same_state(states, node, a, o, cols):
     """True if stored state ``node`` equals the state in ``a[o:o + n]`` on the columns ``cols``."""
     for k in cols:
@@ -73,13 +73,13 @@ def table_bits(table):
     return bits
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def slot_value(h, node, bits):
     """What a slot holds for ``node`` with hash ``h`` in a table of ``2**bits`` slots."""
     return (h & LOW & ~((np.int64(1) << bits) - 1)) | np.int64(node + 1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def home(h, bits):
     """Home slot of hash ``h``: its top ``bits`` bits."""
     return (h >> np.int64(64 - bits)) & ((np.int64(1) << bits) - 1)
@@ -91,7 +91,7 @@ def table_find(table, bits, states, state, h):
     return table_find_at(table, bits, states, state, 0, h, np.arange(state.shape[0]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def table_find_at(table, bits, states, a, o, h, cols):
     """:func:`table_find` of the state in ``a[o:o + n]``, telling states apart by the columns ``cols``."""
     mask = table.shape[0] - 1
@@ -130,7 +130,7 @@ def table_fill(table, states, kind, zobrist, lo, hi):
         table_put(table, bits, h, node)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def heap_push(heap, size, key):
     """Push ``key``; returns the new size (the caller ensures capacity)."""
     i = size
@@ -145,7 +145,7 @@ def heap_push(heap, size, key):
     return size + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def heap_pop(heap, size):
     """Pop the smallest key; returns ``(key, new_size)``."""
     top = heap[0]
