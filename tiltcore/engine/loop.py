@@ -206,7 +206,9 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                 poly_fronts(pos, labels, count, fixed, blocked, offs, occ, walls, front)
             everyone = low_mask(count)
             # ``raw`` and ``kids`` hold child k of bank b at offset (4 b + k) * nt, in the
-            # parent's tile order and canonical; the table slots they need load side by side
+            # parent's tile order and canonical (``raw`` only where a child may keep its
+            # parent's labels); the table slots they need load side by side
+            made = raw if reuse else kids
             nk = 0
             for d in range(4):
                 idx = 4 * b + nk
@@ -215,7 +217,7 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                     stay = stay_mask(d, count, walls, front)
                     if stay == everyone:
                         continue
-                    move_out(pos, labels, stay, offs[d], raw, o)
+                    move_out(pos, labels, stay, offs[d], made, o)
                     kid_bond[idx] = (not reuse) or new_bond(pos, raw, o, d, labels, kind, stick, offs, occ, stay, seeds)
                 else:
                     # pstart and pcells are free until the children are valued
@@ -223,10 +225,11 @@ def search_chunk(mode, P, G, W, D, sc, C, budget):
                                           pstart, pcells, child):
                         continue
                     for t in range(nt):
-                        raw[o + t] = child[t]
+                        made[o + t] = child[t]
                     kid_bond[idx] = True
-                for t in range(nt):
-                    kids[o + t] = raw[o + t]
+                if reuse:
+                    for t in range(nt):
+                        kids[o + t] = raw[o + t]
                 canonicalize_at(kids, o, group_start)
                 hsh = zobrist_at(kids, o, hash_kind, zobrist)
                 kid_hash[idx] = hsh
