@@ -10,7 +10,10 @@ states are far larger than the caches. An expansion therefore makes all its
 children before it looks any of them up, and breadth-first search makes the
 next node's children before it looks up the last node's, so the loads they
 need overlap. Breadth-first search evaluates h_GD (it only prunes with it)
-just for children where a bond may have formed.
+just for children where a bond may have formed. The small kernels a child
+goes through (moving, sorting, hashing, the table) are inlined into the loop
+(``inline='always'``): a call between compiled functions passes every array
+as several words, and a child made a dozen such calls.
 """
 
 from __future__ import annotations
