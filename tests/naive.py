@@ -6,10 +6,11 @@ set of tile pairs (bonds are permanent), derives polyominoes from them, and
 decides which polyominoes are blocked by repeating the rule until nothing
 changes. The fast simulator must agree with it on every step.
 
-Below the simulator: the shortest plan by exhaustive search, and plain versions of what the heuristics and goals compute
-(distance maps, the target area, Hausdorff distances, the whole state graph
-of a small instance with every state's true distance to the goal), so the
-compiled kernels can be checked against them.
+Below the simulator: the shortest plan by exhaustive search, and plain
+versions of what the heuristics and goals compute (distance maps, the target
+area, Hausdorff distances, the whole state graph of a small instance with
+every state's true distance to the goal), so the compiled kernels can be
+checked against them.
 """
 
 from __future__ import annotations
